@@ -37,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="initial return delay time, 2 us units (0..254)")
     parser.add_argument("--packet-gap-ms", type=float, default=None,
                         help="drop a partial packet after this inter-byte gap (e.g. 1.5)")
+    parser.add_argument("--capture", metavar="FILE", default=None,
+                        help="write every byte on the bus to FILE (time, direction, hex); decode "
+                             "with python -m simulators.dynamixel.capture FILE")
     args = parser.parse_args(argv)
     try:
         parse_faults(args.faults)
@@ -44,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))
     gap_s = None if args.packet_gap_ms is None else args.packet_gap_ms / 1000.0
     cfg = BusConfig(args.ids, args.model, args.faults, args.baud, args.wire_model,
-                    args.return_delay, gap_s)
+                    args.return_delay, gap_s, capture_path=args.capture)
 
     def announce(path: str) -> None:
         print(path, flush=True)

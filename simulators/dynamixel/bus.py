@@ -54,6 +54,7 @@ from .servo import BAUD_INDEX, Servo, WriteError
 
 BITS_PER_BYTE = 10
 MOTION_STEP_S = 0.0005  # control period of the motion model
+GOAL_ADDR, GOAL_SIZE = 116, 4  # goal position: what `record_goals` keeps
 IDLE_TICK_S = 0.002  # wake-up interval when nothing is scheduled
 PACKET_GAP_S = 0.0015  # inter-byte gap after which a servo drops a partial packet
 
@@ -89,6 +90,8 @@ class BusCore:
     wire_model: bool = False
     baud_bps: int = 1_000_000
     stats: BusStats = field(default_factory=BusStats)
+    #: (time_s, id, goal ticks) of every goal-position write accepted, when recording
+    goal_log: list[tuple[float, int, int]] | None = None
 
     def __post_init__(self) -> None:
         self.rng = random.Random(self.faults.seed)
@@ -302,12 +305,13 @@ class BusCore:
             del self.servos[old_id]
             self.servos[s.dxl_id] = s
 
-    @staticmethod
-    def _write(s: Servo, addr: int, data: bytes, now_s: float) -> int:
+    def _write(self, s: Servo, addr: int, data: bytes, now_s: float) -> int:
         try:
             s.write(addr, data, now_s)
         except WriteError as exc:
             return exc.code
+        if self.goal_log is not None and addr <= GOAL_ADDR <= addr + len(data) - GOAL_SIZE:
+            self.goal_log.append((now_s, s.dxl_id, s.get("goal_position")))
         return 0
 
     def _action(self, s: Servo, now_s: float) -> int:
@@ -406,6 +410,8 @@ class BusConfig:
     return_delay_2us: int = 250
     packet_gap_s: float | None = None
     initial_position_ticks: int = 2048
+    record_goals: bool = False  # keep every goal written (`SimBus.goals()`)
+    capture_path: str | None = None  # raw traffic log (see `Capture`)
 
 
 def make_core(cfg: BusConfig) -> BusCore:
@@ -418,7 +424,26 @@ def make_core(cfg: BusConfig) -> BusCore:
                  cfg.return_delay_2us)
         for i in cfg.ids
     }
-    return BusCore(servos, parse_faults(cfg.faults), cfg.wire_model, cfg.baud_bps)
+    return BusCore(servos, parse_faults(cfg.faults), cfg.wire_model, cfg.baud_bps,
+                   goal_log=[] if cfg.record_goals else None)
+
+
+class Capture:
+    """Raw traffic log: one line per chunk of bytes, ``time_s dir hex``, flushed as it goes.
+
+    `time_s` is the host's monotonic clock; dir ``<`` is bytes the bus received (instructions),
+    ``>`` bytes it sent (status packets). Decode with ``python -m simulators.dynamixel.capture``.
+    """
+
+    def __init__(self, path: str) -> None:
+        self._file = open(path, "w", buffering=1)  # noqa: SIM115 - lives as long as the server
+        self._file.write("# dynamixel bus capture: time_s dir hex (< to the bus, > from it)\n")
+
+    def record(self, direction: str, data: bytes, time_s: float) -> None:
+        self._file.write(f"{time_s:.6f} {direction} {data.hex()}\n")
+
+    def close(self) -> None:
+        self._file.close()
 
 
 def open_pty() -> tuple[int, int, str]:
@@ -433,8 +458,9 @@ class _Server:
     """The select() loop over the pty master and an optional control connection."""
 
     def __init__(self, core: BusCore, master_fd: int, slave_fd: int, ctrl: Any = None,
-                 packet_gap_s: float | None = None) -> None:
+                 packet_gap_s: float | None = None, capture: Capture | None = None) -> None:
         self.core = core
+        self.capture = capture
         self.master_fd: int | None = master_fd
         self.slave_fd: int | None = slave_fd
         self.ctrl = ctrl
@@ -458,6 +484,8 @@ class _Server:
             return
         try:
             os.write(self.master_fd, data)
+            if self.capture is not None:
+                self.capture.record(">", data, time.monotonic())
         except BlockingIOError:
             self.core.stats.tx_overflow += 1  # nobody reads the port: bytes are lost
         except OSError:
@@ -498,6 +526,12 @@ class _Server:
             self.ctrl.send(("ok", self.core.snapshot()))
         elif cmd == "stats":
             self.ctrl.send(("ok", self.core.stats.__dict__.copy()))
+        elif cmd == "goals":
+            # ("goals", clear): the goal writes recorded so far
+            log = self.core.goal_log
+            self.ctrl.send(("ok", None if log is None else list(log)))
+            if log is not None and msg[1]:
+                log.clear()
         elif cmd == "set":
             # ("set", id, name, value): write a control-table item or "position_ticks".
             _, dxl_id, name, value = msg
@@ -535,6 +569,8 @@ class _Server:
                 except OSError:
                     data = b""  # EIO: no slave open by anyone but us (cannot happen) or closed
                 if data:
+                    if self.capture is not None:
+                        self.capture.record("<", data, now)
                     self._on_bytes(data, now)
             if ctrl_fd is not None and ctrl_fd in readable:
                 self._on_ctrl()
@@ -551,7 +587,8 @@ def serve(cfg: BusConfig, ctrl: Any = None, announce: Any = None) -> None:
     """
     core = make_core(cfg)
     master_fd, slave_fd, path = open_pty()
-    server = _Server(core, master_fd, slave_fd, ctrl, cfg.packet_gap_s)
+    capture = Capture(cfg.capture_path) if cfg.capture_path else None
+    server = _Server(core, master_fd, slave_fd, ctrl, cfg.packet_gap_s, capture)
 
     def _stop(_signum: int, _frame: Any) -> None:
         server.running = False
@@ -564,6 +601,8 @@ def serve(cfg: BusConfig, ctrl: Any = None, announce: Any = None) -> None:
         server.run()
     finally:
         server.close_port()
+        if capture is not None:
+            capture.close()
 
 
 def _child_main(cfg_json: str, ctrl_fd: int) -> None:
@@ -640,6 +679,14 @@ class SimBus:
         """Counters of the bus (see `BusStats`)."""
         return self._call("stats")
 
+    def goals(self, clear: bool = False) -> list[tuple[float, int, int]]:
+        """Every goal-position write the bus accepted, as (time_s, id, ticks), in order; needs
+        `record_goals=True`. `clear` forgets them afterwards."""
+        goals = self._call("goals", clear)
+        if goals is None:
+            raise RuntimeError("the bus was started without record_goals=True")
+        return [tuple(g) for g in goals]
+
     def set(self, dxl_id: int, name: str, value: float) -> None:
         """Test hook: set a control-table item by name, or "position_ticks" (moves the shaft)."""
         self._call("set", dxl_id, name, value)
@@ -674,13 +721,16 @@ class SimBus:
 def start_bus(ids: tuple[int, ...] = (1, 2), model: int = 1020, faults: str = "",
               baud: int = 1_000_000, wire_model: bool = False, return_delay_2us: int = 250,
               packet_gap_s: float | None = None,
-              initial_position_ticks: int = 2048) -> SimBus:
+              initial_position_ticks: int = 2048, record_goals: bool = False,
+              capture_path: str | None = None) -> SimBus:
     """Start a simulated bus of servos `ids` in its own process; returns a running SimBus.
 
     `faults` follows the grammar of `simulators.dynamixel.faults`; `packet_gap_s` (e.g. 0.0015)
-    enables dropping a partial packet after that inter-byte gap (off by default).
+    enables dropping a partial packet after that inter-byte gap (off by default);
+    `record_goals` keeps every goal written (`SimBus.goals`); `capture_path` writes the raw traffic
+    there (`Capture`).
     """
     parse_faults(faults)  # fail here, in the caller, on a bad spec
     cfg = BusConfig(tuple(ids), model, faults, baud, wire_model, return_delay_2us, packet_gap_s,
-                    initial_position_ticks)
+                    initial_position_ticks, record_goals, capture_path)
     return SimBus(cfg)

@@ -20,6 +20,7 @@ import dynamixel_sdk as sdk
 import pytest
 
 from simulators.dynamixel import SimBus, parse_faults, start_bus
+from simulators.dynamixel.capture import describe, read_capture
 from simulators.dynamixel.faults import FaultSpecError
 from simulators.dynamixel.protocol import (
     ERR_ACCESS,
@@ -625,3 +626,40 @@ def test_cli_prints_the_port_and_stops_on_sigterm() -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait(5.0)
+
+
+# ----- recording: goals and raw traffic ----------------------------------------------------------
+
+
+def test_goal_record_and_capture_show_what_crossed_the_wire(
+    make_bus, make_client, tmp_path
+) -> None:
+    capture = tmp_path / "bus.txt"
+    bus = make_bus(ids=(1, 2), record_goals=True, capture_path=str(capture))
+    c = make_client(bus)
+    goals = sdk.GroupSyncWrite(c.port, c.ph, ADDR_GOAL, 4)
+    for dxl_id, value in ((1, 1000), (2, -300)):
+        assert goals.addParam(dxl_id, list((value & 0xFFFFFFFF).to_bytes(4, "little")))
+    assert goals.txPacket() == sdk.COMM_SUCCESS
+    c.ok_write(1, ADDR_GOAL, 4, 1100)
+    c.ok_write(1, ADDR_TORQUE, 1, 1)  # not a goal
+    assert c.ok_read(2, ADDR_POSITION, 4) == 2048
+    recorded = bus.goals(clear=True)
+    # id 2 refused -300 (position mode: 0..4095), so it is no goal; the capture still shows it
+    assert [(g[1], g[2]) for g in recorded] == [(1, 1000), (1, 1100)]
+    assert recorded[0][0] <= recorded[1][0] and bus.goals() == []
+    bus.stop()
+    lines = [
+        f"{item.direction} {describe(item.packet)}"
+        for item in read_capture(iter(capture.read_text().splitlines()))
+    ]
+    assert lines[0] == "< id all SYNC_WRITE      addr 116 len 4 1:1000 2:-300"
+    assert lines[1] == "< id   1 WRITE           addr 116 4c040000"
+    assert lines[2].startswith("> id   1 STATUS")
+    assert lines[-2] == "< id   2 READ            addr 132 0400"
+    assert lines[-1] == "> id   2 STATUS          err 00 00080000"
+
+
+def test_goals_need_recording_switched_on(make_bus) -> None:
+    with pytest.raises(RuntimeError, match="record_goals"):
+        make_bus(ids=(1,)).goals()
