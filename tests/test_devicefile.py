@@ -25,6 +25,8 @@ def test_minimal_file_gets_the_documented_defaults() -> None:
     cfg = parse_device_file(MINIMAL, "min.yaml")
     assert cfg.driver == "loopback" and cfg.port is None and cfg.name == "min"
     assert cfg.rate_hz is None and cfg.feedback_every == 1 and cfg.max_comm_errors == 3
+    assert cfg.spin_s is None  # the streamer's DEFAULT_SPIN_S
+    assert parse_device_file(MINIMAL + "spin_ms: 0.25\n", "s.yaml").spin_s == 0.00025
     assert cfg.on_fault is StopMode.HOLD and cfg.on_end is StopMode.HOLD
     assert cfg.approach.enabled and cfg.approach.speed_fraction == 0.25
     (pan,) = cfg.axes
@@ -116,6 +118,7 @@ def test_unknown_driver_lists_the_known_ones() -> None:
         ),
         ("driver: loopback\non_fault: freeze\naxes: {pan: {axis: 1}}\n", "2:11", "unknown mode"),
         ("driver: loopback\nfeedback_every: 1.5\naxes: {pan: {axis: 1}}\n", "2:17", "whole"),
+        ("driver: loopback\nspin_ms: -1\naxes: {pan: {axis: 1}}\n", "2:10", "within [0.0"),
     ],
 )
 def test_errors_point_at_the_offending_text(text: str, where: str, message: str) -> None:

@@ -21,7 +21,7 @@ from motionpath.devices.log import StreamLog, read_log
 from motionpath.devices.loopback import LoopbackDevice
 from motionpath.devices.pacing import ManualClock, Pacer
 from motionpath.devices.safety import plan_stop, unit_trapezoid
-from motionpath.devices.streamer import Streamer, plan_stream
+from motionpath.devices.streamer import DEFAULT_SPIN_S, Streamer, plan_stream
 from motionpath.errors import DeviceError, LimitExceededError
 from motionpath.pathfile import parse_path
 
@@ -95,6 +95,14 @@ def test_pacer_sleeps_then_spins_to_the_exact_deadline() -> None:
     assert 0 <= woke - (pacer.t0 + 0.010) < 2e-6
     assert clock.sleeps == 1  # one sleep, then spinning on now()
     assert pacer.due_index(np.arange(10) * 0.01, 3, pacer.t0 + 0.0551) == 5
+
+
+def test_spin_comes_from_the_argument_else_the_device_file_else_the_default() -> None:
+    _, config, plan = make()
+    assert Streamer(LoopbackDevice(config), config, plan).pacer.spin_s == DEFAULT_SPIN_S
+    spun = dataclasses.replace(config, spin_s=0.004)
+    assert Streamer(LoopbackDevice(spun), spun, plan).pacer.spin_s == 0.004
+    assert Streamer(LoopbackDevice(spun), spun, plan, spin_s=0.0).pacer.spin_s == 0.0
 
 
 def test_every_sample_goes_out_on_its_absolute_deadline() -> None:

@@ -26,6 +26,7 @@ TOP_KEYS = (
     "port",
     "settings",
     "rate",
+    "spin_ms",
     "feedback_every",
     "following_error",
     "max_comm_errors",
@@ -101,6 +102,7 @@ class DeviceConfig:
     axes: tuple[AxisMap, ...]
     settings: dict[str, Any] = field(default_factory=dict)
     rate_hz: float | None = None
+    spin_s: float | None = None  # pacer: spin (not sleep) this long before each deadline
     feedback_every: int = 1
     following_error: float | None = None
     max_comm_errors: int = 3
@@ -176,6 +178,9 @@ def device_from_data(root: Any, file: str) -> DeviceConfig:
             settings[str(key)] = _plain(value)
             settings_locs[str(key)] = m.at(key)
     rate = number(root, "rate", "rate (Hz)", positive=True) if "rate" in root else None
+    spin_s = (
+        1e-3 * number(root, "spin_ms", "spin_ms", lo=0.0, hi=1000.0) if "spin_ms" in root else None
+    )
     feedback_every = _count(root, "feedback_every", 1, minimum=0)
     max_comm = _count(root, "max_comm_errors", 3, minimum=1)
     following = (
@@ -196,6 +201,7 @@ def device_from_data(root: Any, file: str) -> DeviceConfig:
         axes=axes,
         settings=settings,
         rate_hz=rate,
+        spin_s=spin_s,
         feedback_every=feedback_every,
         following_error=following,
         max_comm_errors=max_comm,

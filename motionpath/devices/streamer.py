@@ -50,6 +50,9 @@ from motionpath.limits import check_limits
 from motionpath.sampling import TimeCurve, sample
 
 DEFAULT_RATE_HZ = 100.0
+#: Pacer spin before each deadline: time.sleep here wakes up to ~1.5 ms late (p99.99, 2-vCPU VM;
+#: bench/RESULTS.md), so the last 1.5 ms are spun; at >= 667 Hz that is the whole period.
+DEFAULT_SPIN_S = 0.0015
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,7 +219,8 @@ class Streamer:
     """Streams a checked `StreamPlan` to an (unopened) device; see the module docstring.
 
     `clock` is injected (tests pass `ManualClock`); `log` receives every command and measurement;
-    `on_status` is called about every `status_interval_s` with a `StreamStatus`.
+    `on_status` is called about every `status_interval_s` with a `StreamStatus`; `spin_s`
+    overrides the device file's `spin_ms` (default DEFAULT_SPIN_S).
     """
 
     def __init__(
@@ -245,7 +249,7 @@ class Streamer:
         self.on_status = on_status
         self.period_s = 1.0 / plan.rate_hz
         self.late_tolerance_s = 0.5 * self.period_s
-        spin = min(0.001, 0.25 * self.period_s) if spin_s is None else spin_s
+        spin = next(s for s in (spin_s, config.spin_s, DEFAULT_SPIN_S) if s is not None)
         self.pacer = Pacer(self.clock, spin)
         self.stats = StreamStats()
         self.limits = plan.limits
