@@ -157,7 +157,8 @@ class StreamStatus:
 
 @dataclass
 class StreamStats:
-    """Timing and error counts of a stream. Lists hold one value per sent sample."""
+    """Timing and error counts of a stream. Lists hold one value per sent sample (`read_s`: per
+    successful feedback read)."""
 
     sent: int = 0
     skipped: int = 0
@@ -166,6 +167,7 @@ class StreamStats:
     comm_errors: int = 0
     lateness_s: list[float] = field(default_factory=list)
     latency_s: list[float] = field(default_factory=list)
+    read_s: list[float] = field(default_factory=list)  # duration of each feedback read
     send_time_s: list[float] = field(default_factory=list)
     planned_s: list[float] = field(default_factory=list)
     max_following_error: float = 0.0
@@ -188,6 +190,7 @@ class StreamStats:
         pe = self.period_error_s()
         lat = np.array(self.latency_s)
         late = np.array(self.lateness_s)
+        read = np.array(self.read_s)
         return {
             "sent": self.sent,
             "skipped": self.skipped,
@@ -202,6 +205,9 @@ class StreamStats:
             "latency_p50_ms": 1e3 * pct(lat, 50),
             "latency_p99_ms": 1e3 * pct(lat, 99),
             "latency_max_ms": 1e3 * float(lat.max()) if lat.size else 0.0,
+            "read_p50_ms": 1e3 * pct(read, 50),
+            "read_p99_ms": 1e3 * pct(read, 99),
+            "read_max_ms": 1e3 * float(read.max()) if read.size else 0.0,
             "max_following_error": self.max_following_error,
         }
 
@@ -478,11 +484,13 @@ class Streamer:
     def _feedback(self, previous: tuple[float, np.ndarray] | None, sample_index: int) -> None:
         """Read positions; trip when one is further than its threshold from the sample commanded
         one cycle earlier (the device has had a period to get there)."""
+        t_read = self.clock.now()
         try:
             meas = self.device.read_positions()
         except TransientDeviceError as exc:
             self._transient(exc)
             return
+        self.stats.read_s.append(self.clock.now() - t_read)
         self._streak = 0
         self.stats.reads += 1
         self._log_meas(meas, sample_index)
