@@ -4,9 +4,11 @@
 
 For each controller (e-Series 5.11 at 500 Hz, CB3 3.15 at 125 Hz): start the simulator (its own
 process), stream a joint path of `--seconds` through `Streamer` + `UrDevice` (the real ur_rtde
-client, paced by its waitPeriod), and print sent / skipped samples, the achieved rate and the
-period error (|actual - planned| spacing of consecutive sends) percentiles. Not a test: the
-numbers depend on the machine's load.
+client in its worker process, paced by its waitPeriod: one request per sleep, per servoJ and per
+read), and print sent / skipped samples, the achieved rate, the period error (|actual - planned|
+spacing of consecutive sends) percentiles and the send latency (one servo request, status
+snapshot included). Not a test: the numbers depend on the machine's load (the client, its
+worker and the simulator share the cores: run it on a quiet machine).
 """
 
 from __future__ import annotations

@@ -1,14 +1,18 @@
 """The `ur` driver: the real ur_rtde 1.6.5 client against the simulated controller, end to end
 through `motionpath stream`, plus its pure conversions.
 
-The client blocks in C++ holding the GIL and its constructor has no timeout, so every stream runs
-in a subprocess bounded by ``timeout=`` (never by signals in the client's thread); the simulated
-controller runs in its own process (`simulators.ur.start_controller`).
+The driver runs the client in its own worker process (`motionpath.devices.ur_client`); every
+stream here is still a `motionpath stream` subprocess bounded by ``timeout=`` (never by signals
+in the client's thread), and the simulated controller runs in its own process
+(`simulators.ur.start_controller`). So each test drives three processes: stream, client worker,
+controller.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import re
 import signal
 import subprocess
 import sys
@@ -21,15 +25,20 @@ import pytest
 from motionpath.curves import build_curves
 from motionpath.devices.devicefile import load_device_file, parse_device_file
 from motionpath.devices.log import read_log
-from motionpath.devices.streamer import plan_stream
+from motionpath.devices.source import stream_source
+from motionpath.devices.streamer import plan_stream, stream_rate
 from motionpath.devices.ur import UrDevice, nearest_rotvec
 from motionpath.errors import DeviceError, PathFileError
+from motionpath.orientation.conversions import quat_from_rotvec, rotvec_from_quat
 from motionpath.pathfile import load_path
+from motionpath.timing import timed_curve
 from simulators.ur import kinematics, start_controller
 
 REPO = Path(__file__).resolve().parents[1]
 JOINT_DEVICE = REPO / "configs/devices/sim-ur5e.yaml"
 TOOL_DEVICE = REPO / "configs/devices/sim-ur5e-tool.yaml"
+QUAT_DEVICE = REPO / "configs/devices/sim-ur5e-tool-quat.yaml"
+QUAT_PATH = REPO / "configs/ur-tool-quaternion.yaml"
 CB3_DEVICE = REPO / "configs/devices/sim-ur-cb3.yaml"
 STREAM_TIMEOUT_S = 40.0
 HOME_DEG = np.array([0.0, -90.0, 90.0, -90.0, -90.0, 0.0])
@@ -87,8 +96,13 @@ def stream(path: Path, device: Path, host: str, log: Path) -> subprocess.Complet
 
 
 def planned(path: Path, device: Path, host: str) -> np.ndarray:
+    """The positions `motionpath stream` sends (rotation outputs included), (N, axes)."""
     p = load_path(path)
-    return plan_stream(p, build_curves(p), load_device_file(device)).positions
+    config = load_device_file(device)
+    curves = build_curves(p)
+    timed = timed_curve(p, curves, stream_rate(p, config))
+    source, timed = stream_source(p, curves, timed)
+    return plan_stream(source, timed, config).positions
 
 
 def path_cmds(log) -> tuple[np.ndarray, np.ndarray]:
@@ -96,6 +110,35 @@ def path_cmds(log) -> tuple[np.ndarray, np.ndarray]:
     _, sample, values = log.commanded
     keep = sample >= 0
     return sample[keep], values[keep]
+
+
+def client_pid(log_file: Path) -> int | None:
+    """The ur_rtde worker's process id, from the `connected` event of a (growing) log."""
+    text = log_file.read_text() if log_file.exists() else ""
+    found = re.search(r"ur_rtde client in process (\d+)", text)
+    return int(found.group(1)) if found else None
+
+
+def process_gone(pid: int, timeout_s: float = 5.0) -> bool:
+    """Whether process `pid` has exited (waiting up to `timeout_s` for it)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def wait_for_stop(sim, timeout_s: float = 5.0) -> dict:
+    """The controller's snapshot once its program no longer runs (or after `timeout_s`)."""
+    deadline = time.monotonic() + timeout_s
+    snap = sim.snapshot(history=True)
+    while snap["program_running"] and time.monotonic() < deadline:
+        time.sleep(0.02)
+        snap = sim.snapshot(history=True)
+    return snap
 
 
 def hold_count(log) -> int:
@@ -150,6 +193,52 @@ axes:
     assert UrDevice(joints).mode == "joints"
 
 
+QUAT_BASE = """
+driver: ur://127.0.0.9
+axes:
+  x: {axis: x, unit: m}
+  y: {axis: y, unit: m}
+  z: {axis: z, unit: m}
+  a: {axis: qx}
+  b: {axis: qy}
+  c: {axis: qz}
+  d: {axis: qw}
+"""
+
+
+def test_quaternion_tool_axes_convert_to_the_nearest_rotation_vector_and_back():
+    device = UrDevice(parse_device_file(QUAT_BASE))
+    assert device.mode == "tool" and device.quaternion
+    u = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
+    q1 = np.array([*(math.sin(1.5) * u), math.cos(1.5)])  # 3 rad about u
+    q2 = np.array([*(math.sin(1.6) * u), math.cos(1.6)])  # 3.2 rad: w < 0
+    # not normalized, and the second one with the other sign: the same rotation
+    si1 = device._to_client(np.array([0.1, 0.2, 0.3, *(2.0 * q1)]))
+    np.testing.assert_allclose(si1, [0.1, 0.2, 0.3, *(3.0 * u)], atol=1e-12)
+    si2 = device._to_client(np.array([0.1, 0.2, 0.3, *(-q2)]))
+    np.testing.assert_allclose(si2[3:], 3.2 * u, atol=1e-12)  # past pi, next to 3.0 u
+    # the measured (principal) pose comes back as the quaternion of the commanded sign
+    measured = device._from_si(np.array([0.1, 0.2, 0.3, *rotvec_from_quat(q2[None])[0]]))
+    np.testing.assert_allclose(measured, [0.1, 0.2, 0.3, *(-q2)], atol=1e-12)
+    with pytest.raises(DeviceError, match="norm"):
+        device._to_client(np.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 0.0]))
+    with pytest.raises(DeviceError, match="whole TCP pose: axes x, y, z, qx, qy, qz, qw"):
+        UrDevice(parse_device_file(QUAT_BASE.replace("  d: {axis: qw}\n", "")))
+    with pytest.raises(DeviceError, match="unit must be none"):
+        UrDevice(parse_device_file(QUAT_BASE.replace("{axis: qx}", "{axis: qx, unit: rad}")))
+    with pytest.raises(PathFileError, match="settings.orientation: quaternion"):
+        UrDevice(parse_device_file(QUAT_BASE + "settings: {orientation: 'euler:xyz'}\n"))
+    assert UrDevice(parse_device_file(QUAT_BASE + "settings: {orientation: quaternion}\n"))
+
+
+def test_watchdog_rate_must_be_below_half_the_stream_rate():
+    config = load_device_file(JOINT_DEVICE)
+    assert UrDevice(config).watchdog_hz == 10.0
+    with pytest.raises(PathFileError, match="settings.watchdog_hz: 10 Hz is above half"):
+        UrDevice(config).prepare_stream(15.0, lambda _text: None)
+    UrDevice(config).prepare_stream(20.0, lambda _text: None)
+
+
 # --- the real client against the simulator ---------------------------------------------------
 @needs_client
 def test_servoj_path_moves_the_arm_through_every_logged_sample(tmp_path):
@@ -172,6 +261,11 @@ def test_servoj_path_moves_the_arm_through_every_logged_sample(tmp_path):
     counts = snap["command_counts"]
     assert counts["moveJ"] == 1 and counts["servoJ"] == sample.size + holds
     assert counts["servoStop"] == 1 and counts["stopScript"] == 1
+    # the watchdog was set at connect (a relaxed one may follow for the end's servoStop), and
+    # kicked through the approach, or the controller would have stopped the program
+    relaxed = sum("watchdog relaxed" in e for e in log.events)
+    assert counts["setWatchdog"] == 1 + relaxed
+    assert process_gone(client_pid(log_file))  # the worker ended with its stream
     received = np.rad2deg(np.array(snap["commanded_q"]))
     np.testing.assert_allclose(received[0], plan[0], atol=1e-9)
     np.testing.assert_allclose(received[1 : 1 + sample.size], cmd, atol=1e-7)
@@ -223,11 +317,133 @@ def test_servol_tool_path_ends_at_the_last_pose(tmp_path):
     assert np.max(np.abs(meas[on_path] - plan[meas_sample[on_path]])) < 0.05
 
 
+@needs_client
+def test_quaternion_tool_path_ends_at_the_last_pose(tmp_path):
+    path = tmp_path / "quat.yaml"
+    text = QUAT_PATH.read_text()
+    for old, new in (("t: 1.0,", "t: 0.5,"), ("t: 2.0,", "t: 1.0,"), ("t: 3.0,", "t: 1.5,"),
+                     ("t: 4.0,", "t: 2.0,"), ("angular_velocity: 0.5", "angular_velocity: 1.0"),
+                     ("angular_acceleration: 2.0", "angular_acceleration: 8.0")):
+        text = text.replace(old, new)
+    path.write_text(text)
+    log_file = tmp_path / "quat.csv"
+    with start_controller(version="5.11", initial_q=AWAY_Q_RAD) as sim:
+        result = stream(path, QUAT_DEVICE, sim.host, log_file)
+        snap = sim.snapshot()
+    assert result.returncode == 0, result.stderr
+    log = read_log(log_file)
+    assert log.end == "completed" and log.channels[3:] == ("tool.qx", "tool.qy", "tool.qz",
+                                                           "tool.qw")
+    plan = planned(path, QUAT_DEVICE, sim.host)
+    assert plan.shape == (1001, 7)  # 2 s at 500 Hz, x y z and the quaternion
+    sample, cmd = path_cmds(log)
+    np.testing.assert_allclose(cmd, plan[sample], atol=1e-7)
+    assert sample[-1] == plan.shape[0] - 1
+    counts = snap["command_counts"]
+    assert counts["moveL"] == 1 and counts["servoL"] == sample.size + hold_count(log)
+    assert counts["servoStop"] == 1 and counts["stopScript"] == 1
+    # the arm ends at the last pose: forward kinematics of its joints
+    pose = kinematics.forward_kinematics(np.array(snap["actual_q"]))
+    np.testing.assert_allclose(pose[:3], plan[-1, :3], atol=1e-3)
+    quat = quat_from_rotvec(pose[None, 3:])[0]
+    quat *= np.sign(np.dot(quat, plan[-1, 3:]))
+    np.testing.assert_allclose(quat, plan[-1, 3:], atol=1e-3)
+    # measured poses are logged as quaternions of the commanded sign (the path's w crosses 0)
+    _, meas_sample, meas = log.measured
+    on_path = meas_sample >= 0
+    assert np.all(np.sum(meas[on_path, 3:] * plan[meas_sample[on_path], 3:], axis=1) > 0.99)
+    assert np.max(np.abs(meas[on_path] - plan[meas_sample[on_path]])) < 0.05
+    np.testing.assert_allclose(np.linalg.norm(meas[:, 3:], axis=1), 1.0, atol=1e-9)
+
+
+KILLS = [
+    ("worker", signal.SIGKILL, 10),
+    ("worker", signal.SIGSEGV, 10),
+    ("worker", signal.SIGKILL, 0),
+    ("stream", signal.SIGKILL, 10),
+]
+
+
+@needs_client
+@pytest.mark.parametrize(
+    ("victim", "sig", "watchdog_hz"), KILLS,
+    ids=[f"{v}-{s.name}-watchdog{w}" for v, s, w in KILLS],
+)  # fmt: skip
+def test_a_killed_process_leaves_the_stop_to_the_controllers_watchdog(
+    tmp_path, victim, sig, watchdog_hz
+):
+    """Kill the client worker (or the stream itself) mid-stream: the stream ends with exit 1
+    and a complete log naming it; the worker never outlives its stream; the controller's RTDE
+    watchdog stops the program within about 1 / watchdog_hz (with the watchdog off the
+    program keeps running, holding the last target)."""
+    path = joint_path(tmp_path, 3.0)
+    device = tmp_path / "ur.yaml"
+    device.write_text(
+        JOINT_DEVICE.read_text().replace("watchdog_hz: 10 ", f"watchdog_hz: {watchdog_hz} ")
+    )
+    log_file = tmp_path / "kill.csv"
+    with start_controller(version="5.11", initial_q=np.deg2rad(HOME_DEG)) as sim:
+        proc = subprocess.Popen(
+            stream_argv(path, device, sim.host, log_file),
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+        )
+        try:
+            deadline = time.monotonic() + 20.0
+            while time.monotonic() < deadline:  # well into the path
+                text = log_file.read_text() if log_file.exists() else ""
+                if text.count(",cmd,") > 300:
+                    break
+                time.sleep(0.05)
+            pid = client_pid(log_file)
+            os.kill(pid if victim == "worker" else proc.pid, sig)
+            _, stderr = proc.communicate(timeout=STREAM_TIMEOUT_S)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate(timeout=5)
+        assert process_gone(pid)
+        if watchdog_hz:
+            snap = wait_for_stop(sim)
+        else:
+            time.sleep(0.5)  # five periods of the default watchdog: nothing stops it
+            snap = sim.snapshot(history=True)
+    log = read_log(log_file)
+    _, cmd = path_cmds(log)
+    assert cmd.shape[0] > 300
+    received = np.rad2deg(np.array(snap["commanded_q"]))
+    # the controller got every logged sample, and perhaps the one being sent at the kill
+    n = min(received.shape[0], cmd.shape[0])
+    assert cmd.shape[0] <= received.shape[0] <= cmd.shape[0] + 1
+    np.testing.assert_allclose(received[:n], cmd[:n], atol=1e-7)
+    assert snap["command_counts"].get("servoStop", 0) == 0
+    if watchdog_hz:
+        assert snap["watchdog_hz"] == watchdog_hz and not snap["program_running"]
+        assert snap["stop_reason"] == "RTDE watchdog timed out"
+        assert snap["watchdog_fired_after_s"] > 1.0 / watchdog_hz
+    else:
+        assert snap["program_running"] and snap["stop_reason"] == ""
+        assert snap["command_counts"].get("setWatchdog", 0) == 0
+    if victim == "stream":
+        assert proc.returncode == -sig and not log.complete  # the stream itself was killed
+        return
+    verb = "crashed" if sig == signal.SIGSEGV else "was killed"
+    what = rf"the ur_rtde client {verb} \({sig.name}\) during \w+"
+    assert proc.returncode == 1, stderr
+    assert re.search(what, stderr)
+    assert log.complete and re.match(rf"fault: ur: {what}", log.end)
+    after = "the controller's RTDE watchdog (10 Hz) stops" if watchdog_hz else "no watchdog"
+    stop_events = [e for e in log.events if "servoStop and stopScript not sent" in e]
+    assert len(stop_events) == 1 and after in stop_events[0]
+
+
+# ur_rtde 1.6.5 sometimes crashes (SIGSEGV) in servoJ when the link drops during the call: the
+# client then dies in its worker process, and the stream names the crash instead
+CRASHED = r"the ur_rtde client crashed \(SIGSEGV\) during servoJ"
 FAULTS = [
     ("protective=0.3", "protective stop", True),
     ("estop=0.3", "emergency stop", True),
     ("program_stopped=0.3", "control program is not running", True),
-    ("drop=0.3", "lost the connection", False),
+    ("drop=0.3", f"lost the connection|{CRASHED}", False),
     ("silence=0.3", "no data from the controller", False),
     ("slow=5@0.3", "cycles are slow", True),
 ]
@@ -243,17 +459,9 @@ def test_fault_stops_the_stream_safely_with_a_complete_log(tmp_path, fault, reas
         result = stream(path, JOINT_DEVICE, sim.host, log_file)
         snap = sim.snapshot(history=True)
     log = read_log(log_file)
-    if fault.startswith("drop") and result.returncode == -signal.SIGSEGV:
-        # ur_rtde 1.6.5 bug: servoJ sometimes crashes when its receive thread tears down the
-        # socket during the call (the driver checks the link right before each write, which
-        # narrows but cannot close the race). The log is flushed row by row: still a valid
-        # prefix, cut short (no `# end:` line), checked below like the others.
-        assert "Lost connection" in result.stdout + result.stderr
-        assert not log.complete
-    else:
-        assert result.returncode == 1, result.stderr
-        assert reason in result.stderr
-        assert log.complete and log.end.startswith("fault: ") and reason in log.end
+    assert result.returncode == 1, result.stderr
+    assert re.search(reason, result.stderr)
+    assert log.complete and log.end.startswith("fault: ") and re.search(reason, log.end)
     if not fault.startswith("slow"):
         assert snap["faults_fired"] == [fault.split("=")[0]]
     plan = planned(path, JOINT_DEVICE, sim.host)
@@ -276,9 +484,13 @@ def test_fault_stops_the_stream_safely_with_a_complete_log(tmp_path, fault, reas
         assert snap["command_counts"].get("servoStop", 0) == int(still_running)
         if still_running:
             assert snap["last_command"]["name"] == "stopScript"
-    elif log.complete:
-        # a dead link: no blocking call was attempted (it would never return)
-        assert any("link down: servoStop and stopScript skipped" in e for e in log.events)
+    else:
+        if re.search(CRASHED, log.end):
+            assert any("servoStop and stopScript not sent" in e for e in log.events)
+        else:  # a dead link: no stop was attempted (the client would reconnect or block)
+            assert any("link down: servoStop and stopScript skipped" in e for e in log.events)
+        # the controller's watchdog stopped the program no one could reach any more
+        assert snap["runtime_state"] == 1 and snap["stop_reason"] == "RTDE watchdog timed out"
     _, meas_sample, meas = log.measured
     assert meas.shape[0] >= sample.size - 1 and meas_sample.max() >= sample[-1] - 1
 
@@ -314,7 +526,8 @@ def test_sigint_decelerates_with_servostop(tmp_path):
     assert any("servoStop(4) done: at rest" in e for e in log.events)
     counts = snap["command_counts"]
     assert counts["servoStop"] == 1 and counts["servoJ"] == sample.size
-    assert snap["last_command"]["name"] == "stopScript"
+    # the blocking servoStop outlasts 100 ms without inputs only with the watchdog relaxed
+    assert snap["last_command"]["name"] == "stopScript" and snap["stop_reason"] == "stopScript"
     assert snap["actual_qd"] == [0.0] * 6
     # the last measurement (after servoStop) is where the arm came to rest
     np.testing.assert_allclose(log.measured[2][-1], np.rad2deg(snap["actual_q"]), atol=1e-6)

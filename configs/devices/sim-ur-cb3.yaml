@@ -11,6 +11,7 @@ settings:
   lookahead_time: 0.1
   gain: 300
   stop_deceleration: 4.0    # rad/s^2: servoStop on Ctrl-C
+  watchdog_hz: 10           # the controller stops the program after 100 ms without inputs
 rate: 125                   # Hz: the CB3's rate (servoJ time 8 ms)
 following_error: 10         # deg
 approach: {speed_fraction: 0.25, tolerance: 0.05, timeout_s: 20}

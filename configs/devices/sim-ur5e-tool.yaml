@@ -12,6 +12,7 @@ settings:
   speed: 0.25               # servoL speed / acceleration arguments (m/s, m/s^2)
   acceleration: 1.2
   stop_deceleration: 4.0    # rad/s^2 (per joint) for servoStop on Ctrl-C
+  watchdog_hz: 10           # the controller stops the program after 100 ms without inputs
   orientation: rotvec
 rate: 500
 following_error: 0.05       # m or rad: the TCP trails ~0.1 s * speed

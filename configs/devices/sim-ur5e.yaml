@@ -16,6 +16,7 @@ settings:
   speed: 0.5                # servoJ speed / acceleration arguments (rad/s, rad/s^2)
   acceleration: 0.5
   stop_deceleration: 4.0    # rad/s^2: servoStop on Ctrl-C
+  watchdog_hz: 10           # the controller stops the program after 100 ms without inputs
   max_data_age_s: 0.2       # no data for 200 ms: the link is silent, stop
   min_cycle_fraction: 0.25  # fewer packages than this share of the cycles due: slow controller
 rate: 500                   # Hz, the controller's own rate

@@ -1,29 +1,51 @@
 """`ur`: Universal Robots arms (e-Series, CB3) over RTDE with the ur_rtde client (`ur-rtde`).
 
-Two modes, chosen by the device file's axes (all six must be mapped):
+Modes, chosen by the device file's axes:
 
 - joints: axes `base, shoulder, elbow, wrist1, wrist2, wrist3` (or 0..5), unit `rad` or `deg`;
   streamed with ``servoJ``, approached with ``moveJ``, measured with ``getActualQ``.
 - tool: axes `x, y, z` (unit `m` or `mm`) and `rx, ry, rz` (unit `rad` or `deg`): the TCP pose
   in the base frame, orientation as a rotation vector (or, with ``orientation: euler:SEQ``,
-  the three Euler angles of scipy's sequence SEQ, converted with
-  `motionpath.orientation.conversions`); streamed with ``servoL``, approached with ``moveL``,
-  measured with ``getActualTCPPose``.
+  the three Euler angles of scipy's sequence SEQ); streamed with ``servoL``, approached with
+  ``moveL``, measured with ``getActualTCPPose``.
+- tool with a quaternion: axes `x, y, z` and `qx, qy, qz, qw` (seven axes; the quaternion
+  scalar-last as `motionpath.orientation`, no unit), e.g. a rotation group's `output:
+  quaternion` columns. Each sample's quaternion is normalized and turned into the rotation vector
+  nearest the previous one; the measured pose is logged as the quaternion of the sign nearest
+  the commanded one. Conversions: `motionpath.orientation.conversions`.
 
 The axis map's `zero`/`direction`/`scale` apply in the axis's own unit; the driver then converts
-that unit to the SI units ur_rtde takes (rad, m). Samples are paced by the client's own
-``initPeriod``/``waitPeriod`` (the `clock` this device hands the streamer), at the controller's
-rate: 500 Hz e-Series, 125 Hz CB3 (``settings.controller``; checked at open against the spacing
-of the controller's timestamps).
+that unit to the SI units ur_rtde takes (rad, m).
 
-servoJ returns True even after the link is lost, so every `send` and `read_positions` first
-watches the robot: both connections, the safety status bits (protective stop, emergency stop,
-safeguard stop, violation, fault), the runtime state of the control script, and the age and
-rate of the controller's data packages (a silent link, slow controller cycles). Any of them
-raises DeviceError with the reason; the streamer then calls `stop`, which sends ``servoStop``
-and ``stopScript`` when the link still answers (a blocking client call on a dead link never
-returns, so it is skipped and said so in the log). A stop request (Ctrl-C) decelerates with
-``servoStop(stop_deceleration)`` (``stopJ``/``stopL`` during the approach move).
+The client runs in its own process (`motionpath.devices.ur_client`): ur_rtde 1.6.5 can crash
+(SIGSEGV) in servoJ when the link drops, and a blocking call on a dead link never returns. Every
+request to it is one bounded round trip (a status snapshot travels with each servo command and
+each read); a crash or a timeout kills the worker and raises DeviceError naming it ("the
+ur_rtde client crashed (SIGSEGV) during servoJ"), and `stop` then only logs that the client is
+gone: the controller's RTDE watchdog stops the program.
+
+Samples are paced by the client's ``initPeriod``/``waitPeriod`` (the `clock` this device hands
+the streamer; each sleep is one request to the worker) at the controller's rate: 500 Hz
+e-Series, 125 Hz CB3 (``settings.controller``; checked at open against the spacing of the
+controller's timestamps).
+
+servoJ returns True even after the link is lost, so every `send` and `read_positions` watches
+the robot on the snapshot that comes with it: both connections, the safety status bits
+(protective stop, emergency stop, safeguard stop, violation, fault), the runtime state of the
+control script, the age of the newest data package (a silent link) and the rate of new ones
+(slow controller cycles). The worker sends servoJ/servoL only on a snapshot without a problem;
+otherwise (and on any fault) DeviceError says why; the streamer then calls `stop`, which sends
+``servoStop`` and ``stopScript`` when the link still answers (skipped, and logged, on a dead
+one: the client would try to reconnect and upload its script again). A stop request (Ctrl-C)
+decelerates with ``servoStop(stop_deceleration)`` (``stopJ``/``stopL`` during the approach).
+
+RTDE watchdog: ``setWatchdog(watchdog_hz)`` right after connecting; the controller stops the
+program when input_int_register_0 goes without an update for 1 / watchdog_hz (a dead process, a
+lost link). Servo commands update it every cycle; whenever the driver talks to the controller
+without one (approach polling, reads while not servoing, settling) it also sends
+``kickWatchdog`` (never while servoing: a kick writes the command register and would replace
+that cycle's servo command). A blocking stop sends no updates until the arm is at rest, so the
+watchdog is first relaxed to cover twice the braking time (`UrClient.stop_motion`).
 
 Settings (device file `settings:` or URL query), all optional:
 
@@ -39,45 +61,42 @@ Settings (device file `settings:` or URL query), all optional:
     max_data_age_s: 0.2        no new data package for this long is a fault (silent link)
     min_cycle_fraction: 0.25   fewer new packages than this fraction of the cycles due, over
                                0.5 s windows, is a fault (slow controller); 0 disables
-    orientation: rotvec        or euler:SEQ (e.g. euler:xyz, euler:ZYX) in tool mode
+    orientation: rotvec        or euler:SEQ (e.g. euler:xyz, euler:ZYX) in tool mode; quaternion
+                               axes imply (and accept) `quaternion`
+    watchdog_hz: 10            RTDE watchdog minimum input rate (Hz), at most half the stream
+                               rate; 0: no watchdog
 """
 
 from __future__ import annotations
 
-import datetime
+import importlib.util
 import math
 import time
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
 from motionpath.devices.base import Capabilities, StopMode
 from motionpath.devices.devicefile import DeviceConfig
+from motionpath.devices.ur_client import (
+    SAFETY_STOPS,
+    ClientRaised,
+    RobotStatus,
+    UrClient,
+)
 from motionpath.errors import DeviceError
 
 CLIENT_HINT = "the ur driver needs the ur_rtde client: pip install ur-rtde"
 JOINT_AXES = ("base", "shoulder", "elbow", "wrist1", "wrist2", "wrist3")
 TOOL_AXES = ("x", "y", "z", "rx", "ry", "rz")
-#: axis unit -> SI units (rad or m) per unit
-UNIT_TO_SI = {"rad": 1.0, "deg": math.pi / 180.0, "m": 1.0, "mm": 1e-3}
+QUAT_TOOL_AXES = ("x", "y", "z", "qx", "qy", "qz", "qw")
+#: axis unit -> SI units (rad or m) per unit; "" is a quaternion component
+UNIT_TO_SI = {"rad": 1.0, "deg": math.pi / 180.0, "m": 1.0, "mm": 1e-3, "": 1.0}
 JOINT_UNITS = ("rad", "deg")
 LENGTH_UNITS = ("m", "mm")
 CONTROLLER_RATE_HZ = {"e-series": 500.0, "cb3": 125.0}
-RUNTIME_PLAYING = 2
 RUNTIME_STATES = {0: "STOPPING", 1: "STOPPED", 2: "PLAYING", 3: "PAUSING", 4: "PAUSED",
                   5: "RESUMING"}
-#: safety_status_bits that end a stream (bit -> name), most severe first
-SAFETY_STOPS = {
-    7: "emergency stop",
-    6: "robot emergency stop",
-    5: "system emergency stop",
-    9: "safety fault",
-    8: "safety violation",
-    2: "protective stop",
-    4: "safeguard stop",
-    10: "stopped due to safety",
-}
 SETTINGS = (
     "controller",
     "lookahead_time",
@@ -90,18 +109,13 @@ SETTINGS = (
     "max_data_age_s",
     "min_cycle_fraction",
     "orientation",
+    "watchdog_hz",
 )
 UR_DEFAULT_APPROACH = {"joints": (1.05, 1.4), "tool": (0.25, 1.2)}  # ur_rtde's moveJ/moveL
 RATE_WINDOW_S = 0.5
-
-
-def _client() -> tuple[Any, Any]:
-    try:
-        import rtde_control
-        import rtde_receive
-    except ImportError as exc:
-        raise DeviceError(CLIENT_HINT) from exc
-    return rtde_control, rtde_receive
+#: bound of any joint (rad/s) or TCP (m/s) speed, for the reply deadline of a blocking stop
+MAX_SPEED = 5.0
+MIN_QUAT_NORM = 1e-6
 
 
 def nearest_rotvec(rotvec: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -123,23 +137,27 @@ def nearest_rotvec(rotvec: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return candidates[int(np.argmin(np.linalg.norm(candidates - reference, axis=1)))]
 
 
+def nearest_quat(quat: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
+    """`quat` (4,) or its negative (the same rotation), whichever is nearer `reference` (4,)."""
+    if reference is not None and float(np.dot(quat, reference)) < 0.0:
+        return -quat
+    return quat
+
+
 class ClientClock:
     """Seconds on the client's steady clock (= time.monotonic on Linux) whose `sleep` is the
-    client's ``waitPeriod``: it waits until ``cycle start + period``, so a cycle start of
-    ``wake - period`` wakes at ``wake``. Before `attach`, plain time.sleep."""
+    client's ``waitPeriod`` in the worker process (one request). Before `attach` and once the
+    worker is gone, plain time.sleep."""
 
     def __init__(self) -> None:
-        self._control: Any = None
-        self._period_s = 0.0
-        self._offset_s = 0.0  # client steady clock - time.monotonic
+        self._client: UrClient | None = None
 
-    def attach(self, control: Any, period_s: float) -> None:
-        self._control = control
-        self._period_s = period_s
-        self._offset_s = control.initPeriod().total_seconds() - time.monotonic()
+    def attach(self, client: UrClient, period_s: float) -> None:
+        client.attach_clock(period_s)
+        self._client = client
 
     def detach(self) -> None:
-        self._control = None
+        self._client = None
 
     def now(self) -> float:
         return time.monotonic()
@@ -147,11 +165,11 @@ class ClientClock:
     def sleep(self, duration_s: float) -> None:
         if duration_s <= 0:
             return
-        if self._control is None:
+        client = self._client
+        if client is None or client.gone is not None:
             time.sleep(duration_s)
             return
-        start = time.monotonic() + self._offset_s + duration_s - self._period_s
-        self._control.waitPeriod(datetime.timedelta(seconds=start))
+        client.wait(time.monotonic() + duration_s)
 
 
 class UrDevice:
@@ -177,7 +195,7 @@ class UrDevice:
             )
         self.controller = controller
         self.controller_rate_hz = CONTROLLER_RATE_HZ[controller]
-        self.mode, self._order = self._axis_order(config)
+        self.mode, self.quaternion, self._order = self._axis_order(config)
         self._to_si = np.array([UNIT_TO_SI[a.unit] for a in config.axes])
         self.lookahead_s = self._number("lookahead_time", 0.1, 0.03, 0.2)
         self.gain = self._number("gain", 300.0, 100.0, 2000.0)
@@ -188,32 +206,42 @@ class UrDevice:
         self.stop_deceleration = self._number("stop_deceleration", 4.0, 0.1, 40.0)
         self.max_data_age_s = self._number("max_data_age_s", 0.2, 0.01, 2.0)
         self.min_cycle_fraction = self._number("min_cycle_fraction", 0.25, 0.0, 1.0)
-        self.euler_seq = self._orientation(s.get("orientation", "rotvec"))
+        self.watchdog_hz = self._number("watchdog_hz", 10.0, 0.0, 250.0)
+        self.euler_seq = self._orientation(s.get("orientation"))
         self.clock = ClientClock()
         self.servo_time_s = 1.0 / float(config.rate_hz or self.controller_rate_hz)
         self._event: Callable[[str], None] = lambda _text: None
-        self._control: Any = None
-        self._receive: Any = None
+        self._client: UrClient | None = None
+        self._watchdog_set_hz = 0.0  # what the controller was told (0: none)
         self._phase = "closed"  # closed, ready, approach, servo, stopped
+        self._pending: DeviceError | None = None  # seen after a command went out: raised next
         self._last_si: np.ndarray | None = None
+        self._last_quat: np.ndarray | None = None
         self._last_path: np.ndarray | None = None
         self._ts = -1.0
-        self._ts_seen_at = 0.0
         self._window: tuple[float, float, int, int] | None = None  # (t0, ts0, polls, new)
 
     # ----- configuration ------------------------------------------------------------------------
 
-    def _axis_order(self, config: DeviceConfig) -> tuple[str, np.ndarray]:
-        """("joints" | "tool", index (6,) of each axis in the client's vector)."""
-        if len(config.axes) != 6:
-            raise DeviceError(
-                f"the ur driver streams all six joints or the whole TCP pose; the device file "
-                f"maps {len(config.axes)} axes ({', '.join(config.channels)})"
-            )
+    def _axis_order(self, config: DeviceConfig) -> tuple[str, bool, np.ndarray]:
+        """(mode "joints" | "tool", quaternion orientation?, index of each axis in the pose
+        vector: joints 0..5, tool x y z rx ry rz, or x y z qx qy qz qw)."""
         names = [a.axis for a in config.axes]
-        if all(n in TOOL_AXES for n in names):
-            mode, order = "tool", [TOOL_AXES.index(n) for n in names]  # type: ignore[arg-type]
+        quaternion = any(n in QUAT_TOOL_AXES[3:] for n in names)
+        if quaternion or all(n in TOOL_AXES for n in names):
+            mode, canon = "tool", QUAT_TOOL_AXES if quaternion else TOOL_AXES
+            if sorted(map(str, names)) != sorted(canon):
+                raise DeviceError(
+                    f"the ur driver streams the whole TCP pose: axes {', '.join(canon)}, each "
+                    f"once; the device file maps {', '.join(map(str, names))}"
+                )
+            order = [canon.index(n) for n in names]  # type: ignore[arg-type]
         else:
+            if len(config.axes) != 6:
+                raise DeviceError(
+                    f"the ur driver streams all six joints or the whole TCP pose; the device "
+                    f"file maps {len(config.axes)} axes ({', '.join(config.channels)})"
+                )
             order = []
             for a in config.axes:
                 if isinstance(a.axis, int) and not isinstance(a.axis, bool) and 0 <= a.axis <= 5:
@@ -224,17 +252,23 @@ class UrDevice:
                     raise DeviceError(
                         f"axis {a.channel!r}: {a.axis!r} is neither a joint "
                         f"({', '.join(JOINT_AXES)} or 0..5) nor a TCP pose component "
-                        f"({', '.join(TOOL_AXES)})"
+                        f"({', '.join(TOOL_AXES)}, or qx qy qz qw for a quaternion)"
                     )
+            if sorted(order) != list(range(6)):
+                raise DeviceError(f"the ur driver needs each of the six joints once, got {names}")
             mode = "joints"
         for a, i in zip(config.axes, order, strict=True):
-            allowed = JOINT_UNITS if mode == "joints" or i >= 3 else LENGTH_UNITS
+            if mode == "joints" or i >= 3:
+                allowed = ("",) if quaternion and mode == "tool" else JOINT_UNITS
+            else:
+                allowed = LENGTH_UNITS
             if a.unit not in allowed:
+                what = "none (a quaternion component)" if allowed == ("",) else ", ".join(allowed)
                 raise DeviceError(
-                    f"axis {a.channel!r} ({a.axis}): unit must be one of {', '.join(allowed)}, "
-                    f"got {a.unit or 'none'!r}"
+                    f"axis {a.channel!r} ({a.axis}): unit must be {'one of ' * (len(allowed) > 1)}"
+                    f"{what}, got {a.unit or 'none'!r}"
                 )
-        return mode, np.array(order)
+        return mode, quaternion, np.array(order)
 
     def _number(self, key: str, default: float, lo: float, hi: float) -> float:
         value = self.config.settings.get(key, default)
@@ -247,10 +281,15 @@ class UrDevice:
             return None
         return self._number(key, 0.0, lo, hi)
 
-    def _orientation(self, text: Any) -> str | None:
-        if text == "rotvec":
+    def _orientation(self, text: object) -> str | None:
+        """The Euler sequence of `orientation: euler:SEQ`, else None (rotvec or quaternion)."""
+        implied = "quaternion" if self.quaternion else "rotvec"
+        if text is None or text == implied:
             return None
-        if isinstance(text, str) and text.startswith("euler:") and self.mode == "tool":
+        if (
+            isinstance(text, str) and text.startswith("euler:")
+            and self.mode == "tool" and not self.quaternion
+        ):  # fmt: skip
             seq = text.split(":", 1)[1]
             from motionpath.orientation.conversions import quat_from_euler
 
@@ -259,9 +298,11 @@ class UrDevice:
             except Exception as exc:
                 raise self.config.setting_error("orientation", str(exc)) from None
             return seq
-        raise self.config.setting_error(
-            "orientation", f"rotvec or euler:SEQ (tool mode only), got {text!r}"
-        )
+        if self.quaternion:
+            hint = "quaternion (implied by the qx qy qz qw axes)"
+        else:
+            hint = "rotvec or euler:SEQ (tool mode only)"
+        raise self.config.setting_error("orientation", f"{hint}, got {text!r}")
 
     # ----- the Device protocol ------------------------------------------------------------------
 
@@ -279,27 +320,31 @@ class UrDevice:
 
     def prepare_stream(self, rate_hz: float, event: Callable[[str], None]) -> None:
         """Streamer hook: the rate samples will come at (servo time 1/rate) and a sink for
-        log events."""
+        log events. The watchdog needs inputs faster than it: at most half the rate."""
+        if self.watchdog_hz > 0.5 * rate_hz:
+            raise self.config.setting_error(
+                "watchdog_hz",
+                f"{self.watchdog_hz:g} Hz is above half the stream rate ({rate_hz:g} Hz): the "
+                "watchdog would stop the program between two samples; lower it (0: off)",
+            )
         self.servo_time_s = 1.0 / rate_hz
         self._event = event
 
     def open(self) -> None:
-        rtde_control, rtde_receive = _client()
+        if not all(importlib.util.find_spec(m) for m in ("rtde_control", "rtde_receive")):
+            raise DeviceError(CLIENT_HINT)
+        client = UrClient()
+        self._client = client
+        client.start()
         try:
-            # rt_priority -1: no real-time scheduling request (it needs an RT kernel anyway)
-            self._receive = rtde_receive.RTDEReceiveInterface(
-                self.host, -1.0, [], False, False, -1
-            )
-            self._control = rtde_control.RTDEControlInterface(
-                self.host, -1.0, rtde_control.RTDEControlInterface.FLAG_UPLOAD_SCRIPT, 50002, -1
-            )
-        except RuntimeError as exc:
+            client.connect(self.host, self.max_data_age_s)
+        except ClientRaised as exc:
             self.close()
             raise DeviceError(
                 f"ur: cannot connect to the controller at {self.host}: {exc}"
             ) from exc
         self._phase = "ready"
-        period = self._measured_period_s()
+        period = self._measured_period_s(client)
         rate = 1.0 / period
         if abs(rate - self.controller_rate_hz) > 0.2 * self.controller_rate_hz:
             raise DeviceError(
@@ -308,27 +353,25 @@ class UrDevice:
                 f"({self.controller_rate_hz:g} Hz); set controller: "
                 f"{'cb3' if rate < 300 else 'e-series'} and rate: {rate:.0f}"
             )
-        self.clock.attach(self._control, 1.0 / self.controller_rate_hz)
-        self._ts_seen_at = time.monotonic()
+        self.clock.attach(client, 1.0 / self.controller_rate_hz)
+        if self.watchdog_hz > 0:
+            if not client.set_watchdog(self.watchdog_hz):
+                self._watch(client.status())
+                raise DeviceError(f"ur: the controller at {self.host} refused setWatchdog")
+            self._watchdog_set_hz = self.watchdog_hz
         self._window = None
-        self._watch()
+        self._watch(client.status(kick=True))
         command = "servoJ" if self.mode == "joints" else "servoL"
+        watchdog = f"{self.watchdog_hz:g} Hz" if self.watchdog_hz > 0 else "off"
         self._event(
             f"ur: connected to {self.host}: {self.controller} ({rate:.0f} Hz data), {command} "
             f"every {1e3 * self.servo_time_s:g} ms, lookahead {self.lookahead_s:g} s, "
-            f"gain {self.gain:g}"
+            f"gain {self.gain:g}, watchdog {watchdog}; ur_rtde client in process {client.pid}"
         )
 
-    def _measured_period_s(self) -> float:
+    def _measured_period_s(self, client: UrClient) -> float:
         """The controller's cycle from the spacing of its timestamps (s)."""
-        r = self._receive
-        stamps = [r.getTimestamp()]
-        deadline = time.monotonic() + 1.0
-        while len(stamps) < 6 and time.monotonic() < deadline:
-            ts = r.getTimestamp()
-            if ts != stamps[-1]:
-                stamps.append(ts)
-            time.sleep(0.0005)
+        stamps = client.timestamps(6, 1.0)
         steps = np.diff(stamps)
         steps = steps[steps > 0]
         if steps.size == 0:
@@ -337,38 +380,48 @@ class UrDevice:
         return float(np.min(steps))
 
     def read_positions(self) -> np.ndarray:
-        self._watch()
-        r = self._receive
-        si = np.array(r.getActualQ() if self.mode == "joints" else r.getActualTCPPose())
-        return self._from_si(si)
+        client = self._connected()
+        status, values = client.read(self.mode == "tool", kick=self._phase != "servo")
+        self._watch(status)
+        return self._from_si(np.array(values, dtype=float))
 
     def send(self, position: np.ndarray) -> None:
-        self._watch()
+        client = self._connected()
         si = self._to_client(position)
-        c, r = self._control, self._receive
-        # once more right before the write: ur_rtde 1.6.5 can crash (SIGSEGV) in servoJ when it
-        # writes to a socket its receive thread is just tearing down
-        if not (c.isConnected() and r.isConnected()):
-            raise DeviceError(f"ur: lost the connection to the controller at {self.host}")
+        tool = self.mode == "tool"
         try:
-            if self.mode == "joints":
-                ok = c.servoJ(si.tolist(), self.servo_speed, self.servo_acceleration,
-                              self.servo_time_s, self.lookahead_s, self.gain)
-            else:
-                ok = c.servoL(si.tolist(), self.servo_speed, self.servo_acceleration,
-                              self.servo_time_s, self.lookahead_s, self.gain)
-        except RuntimeError as exc:
+            status, ok = client.servo(tool, si.tolist(), self.servo_speed,
+                                      self.servo_acceleration, self.servo_time_s,
+                                      self.lookahead_s, self.gain)  # fmt: skip
+        except ClientRaised as exc:
             raise DeviceError(f"ur: lost the connection to {self.host} ({exc})") from exc
+        if ok is None:  # the worker did not send it: the snapshot says why
+            self._watch(status)
+            raise DeviceError(f"ur: {'servoL' if tool else 'servoJ'} not sent")
         self._phase = "servo"
+        try:
+            self._watch(status)
+        except DeviceError as exc:  # the command went out (and is logged): raise at the next call
+            self._pending = exc
         if not ok:
             self._why_refused("the servo command")
+
+    def _connected(self) -> UrClient:
+        """The live client, first raising what the last command's snapshot showed."""
+        if self._pending is not None:
+            exc, self._pending = self._pending, None
+            raise exc
+        if self._client is None:
+            raise DeviceError("ur: not connected")
+        return self._client
 
     def _why_refused(self, what: str) -> None:
         """The client refused a command (its own data said no program runs): wait up to 50 ms
         for the receive interface's newest package to say why, then raise DeviceError."""
+        client = self._connected()
         deadline = time.monotonic() + 0.05
         while time.monotonic() < deadline:
-            self._watch()
+            self._watch(client.status(kick=self._phase != "servo"))
             time.sleep(0.002)
         raise DeviceError(f"ur: the controller at {self.host} refused {what}")
 
@@ -380,30 +433,35 @@ class UrDevice:
         should_stop: Callable[[], bool] = lambda: False,
     ) -> None:
         """Streamer hook: moveJ (joints) / moveL (tool) to `goal` (axes,), asynchronously, while
-        watching the robot; returns when the move has finished or `should_stop()` (the move
-        then still runs: `decelerate` stops it). Raises DeviceError after approach.timeout_s."""
-        self._watch()
+        watching the robot and kicking the watchdog; returns when the move has finished or
+        `should_stop()` (the move then still runs: `decelerate` stops it). Raises DeviceError
+        after approach.timeout_s."""
+        client = self._connected()
         speed, accel = self._approach_speed(speed_fraction, limits)
         si = self._to_client(goal)
-        c = self._control
-        move = c.moveJ if self.mode == "joints" else c.moveL
         name = "moveJ" if self.mode == "joints" else "moveL"
         unit = "rad" if self.mode == "joints" else "m"
         self._event(f"ur: approach with {name} at {speed:.4g} {unit}/s, {accel:.4g} {unit}/s^2")
         try:
-            ok = move(si.tolist(), speed, accel, True)
-        except RuntimeError as exc:
+            status, ok = client.move(self.mode == "tool", si.tolist(), speed, accel)
+        except ClientRaised as exc:
             raise DeviceError(f"ur: lost the connection to {self.host} ({exc})") from exc
+        if ok is None:
+            self._watch(status)
+            raise DeviceError(f"ur: {name} not sent")
         if not ok:
             self._why_refused(name)
         self._phase = "approach"
         timeout_s = self.config.approach.timeout_s
         deadline = time.monotonic() + timeout_s
         period_s = 1.0 / self.controller_rate_hz
-        while c.getAsyncOperationProgress() >= 0:
+        while True:
+            status, progress = client.progress()
             if should_stop():
                 return
-            self._watch()
+            self._watch(status)
+            if progress < 0:
+                break
             if time.monotonic() > deadline:
                 raise DeviceError(
                     f"ur: the approach {name} did not finish within {timeout_s:g} s "
@@ -437,44 +495,73 @@ class UrDevice:
     def decelerate(self) -> None:
         """Streamer hook (stop request): bring the arm to rest with servoStop (stopJ/stopL during
         the approach move) at `stop_deceleration`; returns once it is at rest."""
-        if not self._link_alive():
+        client = self._client
+        if client is None or client.gone is not None:
+            self._event(f"ur: {client.gone if client else 'not connected'}: cannot decelerate")
+            return
+        if not self._link_alive(client.status(kick=self._phase != "servo")):
             self._event("ur: link down: cannot decelerate")
             return
-        c = self._control
         a = self.stop_deceleration
         if self._phase == "approach":
-            stop, name = (c.stopJ, "stopJ") if self.mode == "joints" else (c.stopL, "stopL")
-            stop(a, False)
+            name = "stopJ" if self.mode == "joints" else "stopL"
         elif self._phase == "servo":
             name = "servoStop"
-            c.servoStop(a)
         else:
             return
+        self._stop_motion(client, name)
         self._phase = "stopped"
         self._event(f"ur: {name}({a:g}) done: at rest")
 
+    def _stop_motion(self, client: UrClient, name: str) -> None:
+        """A blocking stop (servoStop, stopJ, stopL) at `stop_deceleration`, bounded."""
+        a = self.stop_deceleration
+        _, relaxed = client.stop_motion(name, a, self._watchdog_set_hz, MAX_SPEED / a)
+        if relaxed is not None:
+            self._watchdog_set_hz = relaxed
+            self._event(
+                f"ur: watchdog relaxed to {relaxed:.3g} Hz for {name} (a blocking stop sends "
+                "no inputs until the arm is at rest)"
+            )
+
     def stop(self, mode: StopMode) -> None:
-        """servoStop (or stopJ after an unfinished approach) and stopScript; UR arms always hold
-        (with the brakes once the program has stopped), whatever `mode` says."""
-        if self._control is None:
+        """servoStop (or stopJ/stopL after an unfinished approach) and stopScript; UR arms always
+        hold (with the brakes once the program has stopped), whatever `mode` says. With the
+        client gone (crashed, killed, not answering) nothing can be sent: it says so and
+        returns; the controller's watchdog stops the program."""
+        client = self._client
+        if client is None:
+            return
+        if client.gone is not None:
+            if self._phase == "closed":  # it never connected
+                self._event(f"ur: {client.gone}")
+                return
+            if self._watchdog_set_hz > 0:
+                after = (
+                    f"the controller's RTDE watchdog ({self._watchdog_set_hz:.3g} Hz) stops the "
+                    "program"
+                )
+            else:
+                after = "no watchdog was set: the program holds the last target until stopped"
+            self._event(f"ur: {client.gone}: servoStop and stopScript not sent; {after}")
             return
         try:
-            if not self._link_alive():
+            status = client.status(kick=self._phase not in ("servo", "approach"))
+            if not self._link_alive(status):
                 self._event(
-                    "ur: link down: servoStop and stopScript skipped (a blocking call on a dead "
-                    "link never returns)"
+                    "ur: link down: servoStop and stopScript skipped (the client would "
+                    "reconnect and upload its script again, or block)"
                 )
                 return
-            c = self._control
             done = []
-            if self._phase in ("servo", "approach") and c.isProgramRunning():
+            if self._phase in ("servo", "approach") and status.program_running:
                 if self._phase == "servo":
-                    c.servoStop(self.stop_deceleration)
-                    done.append("servoStop")
+                    name = "servoStop"
                 else:
-                    c.stopJ(self.stop_deceleration, False)
-                    done.append("stopJ")
-            c.stopScript()
+                    name = "stopJ" if self.mode == "joints" else "stopL"
+                self._stop_motion(client, name)
+                done.append(name)
+            client.stop_script()
             done.append("stopScript")
             self._phase = "stopped"
             self._event(f"ur: {' + '.join(done)} sent; arm holding ({mode.value} requested)")
@@ -483,61 +570,49 @@ class UrDevice:
 
     def close(self) -> None:
         self.clock.detach()
-        for iface in (self._control, self._receive):
-            if iface is not None:
+        client, self._client = self._client, None
+        if client is not None:
+            if client.gone is None:
                 try:
-                    iface.disconnect()
-                except Exception:
+                    client.disconnect()
+                except DeviceError:
                     pass
-        self._control = self._receive = None
+            client.close()
         self._phase = "closed"
 
     # ----- watching -----------------------------------------------------------------------------
 
-    def _link_alive(self) -> bool:
+    def _link_alive(self, status: RobotStatus) -> bool:
         """Both connections up and data fresh: blocking client calls will return."""
-        c, r = self._control, self._receive
-        if c is None or r is None or not (c.isConnected() and r.isConnected()):
-            return False
-        self._note_timestamp(time.monotonic())
-        return time.monotonic() - self._ts_seen_at <= self.max_data_age_s
+        return status.connected and status.age_s <= self.max_data_age_s
 
-    def _note_timestamp(self, now: float) -> bool:
-        ts = self._receive.getTimestamp()
-        if ts != self._ts:
-            self._ts, self._ts_seen_at = ts, now
-            return True
-        return False
-
-    def _watch(self) -> None:
-        """Raise DeviceError when the robot is not in a state to follow the stream."""
-        c, r = self._control, self._receive
-        if c is None or r is None:
-            raise DeviceError("ur: not connected")
-        if not c.isConnected() or not r.isConnected():
+    def _watch(self, status: RobotStatus) -> None:
+        """Raise DeviceError when `status` says the robot cannot follow the stream."""
+        problem = status.problem(self.max_data_age_s)
+        if problem == "connection":
             raise DeviceError(f"ur: lost the connection to the controller at {self.host}")
-        now = time.monotonic()
-        fresh = self._note_timestamp(now)
-        age = now - self._ts_seen_at
-        if age > self.max_data_age_s:
+        if problem == "silent":
             raise DeviceError(
-                f"ur: no data from the controller at {self.host} for {1e3 * age:.0f} ms "
-                f"(max_data_age_s {self.max_data_age_s:g}): the link is silent"
+                f"ur: no data from the controller at {self.host} for "
+                f"{1e3 * status.age_s:.0f} ms (max_data_age_s {self.max_data_age_s:g}): the "
+                "link is silent"
             )
-        bits = int(r.getSafetyStatusBits())
-        for bit, name in SAFETY_STOPS.items():
-            if bits & (1 << bit):
-                raise DeviceError(
-                    f"ur: {name} (safety status bits 0x{bits:X}); clear it on the pendant "
-                    "before streaming again"
-                )
-        state = int(r.getRuntimeState())
-        if state != RUNTIME_PLAYING or not int(r.getRobotStatus()) & 2:
+        if problem == "safety":
+            bits = status.safety_bits
+            name = next(n for b, n in SAFETY_STOPS.items() if bits & (1 << b))
+            raise DeviceError(
+                f"ur: {name} (safety status bits 0x{bits:X}); clear it on the pendant "
+                "before streaming again"
+            )
+        if problem == "program":
+            state = status.runtime_state
             raise DeviceError(
                 f"ur: the control program is not running (runtime state "
                 f"{RUNTIME_STATES.get(state, state)}); it was stopped on the controller"
             )
-        self._check_cycle_rate(now, fresh)
+        fresh = status.timestamp != self._ts
+        self._ts = status.timestamp
+        self._check_cycle_rate(time.monotonic(), fresh)
 
     def _check_cycle_rate(self, now: float, fresh: bool) -> None:
         """Over windows of RATE_WINDOW_S: new packages seen vs. cycles due (the controller's own
@@ -583,49 +658,62 @@ class UrDevice:
         accel = self.approach_acceleration or slowest("acceleration", default_accel)
         return speed, accel
 
-    def _to_client(self, position: np.ndarray) -> np.ndarray:
-        """Path units (axes,) -> the client's vector (6,) in rad / m, in its order."""
+    def _pose(self, position: np.ndarray) -> np.ndarray:
+        """Path units (axes,) -> the pose vector in SI units and canonical order: joints (6,),
+        x y z + rotation vector or Euler angles (6,), or x y z + quaternion (7,)."""
         raw = np.array(
             [a.to_device(v) for a, v in zip(self.config.axes, position, strict=True)]
         ) * self._to_si
-        out = np.empty(6)
+        out = np.empty(raw.size)
         out[self._order] = raw
+        return out
+
+    def _to_client(self, position: np.ndarray) -> np.ndarray:
+        """Path units (axes,) -> the client's vector (6,) in rad / m, in its order."""
+        pose = self._pose(position)
         self._last_path = np.asarray(position, dtype=float).copy()
-        if self.mode == "tool" and self.euler_seq is not None:
+        if self.mode == "tool" and (self.quaternion or self.euler_seq is not None):
             from motionpath.orientation.conversions import quat_from_euler, rotvec_from_quat
 
-            rotvec = rotvec_from_quat(quat_from_euler(self.euler_seq, out[None, 3:]))[0]
+            if self.quaternion:
+                quat = pose[3:]
+                norm = float(np.linalg.norm(quat))
+                if not norm > MIN_QUAT_NORM:
+                    raise DeviceError(
+                        f"ur: the sample's quaternion {quat.tolist()} has norm {norm:.3g}: not "
+                        "an orientation"
+                    )
+                quat = quat / norm
+                self._last_quat = quat
+            else:
+                quat = quat_from_euler(self.euler_seq, pose[None, 3:])[0]
+            rotvec = rotvec_from_quat(quat[None])[0]
             if self._last_si is not None:
                 rotvec = nearest_rotvec(rotvec, self._last_si[3:])
-            out[3:] = rotvec
-        self._last_si = out
-        return out
+            pose = np.concatenate([pose[:3], rotvec])
+        self._last_si = pose
+        return pose
 
     def _from_si(self, si: np.ndarray) -> np.ndarray:
         """The client's vector (6,) in rad / m -> path units (axes,)."""
-        si = si.copy()
+        pose = si.copy()
         if self.mode == "tool":
-            if self.euler_seq is None:
+            if self.quaternion:
+                from motionpath.orientation.conversions import quat_from_rotvec
+
+                quat = nearest_quat(quat_from_rotvec(si[None, 3:])[0], self._last_quat)
+                pose = np.concatenate([si[:3], quat])
+            elif self.euler_seq is None:
                 if self._last_si is not None:
-                    si[3:] = nearest_rotvec(si[3:], self._last_si[3:])
+                    pose[3:] = nearest_rotvec(si[3:], self._last_si[3:])
             else:
                 from motionpath.orientation.conversions import euler_from_quat, quat_from_rotvec
 
                 angles = euler_from_quat(self.euler_seq, quat_from_rotvec(si[None, 3:]))[0]
-                if self._last_si is not None and self._last_path is not None:
+                if self._last_path is not None:
                     # next to the commanded angles, not wrapped to (-pi, pi]
-                    ref = self._last_path_si()[3:]
+                    ref = self._pose(self._last_path)[3:]
                     angles = ref + (angles - ref + math.pi) % (2 * math.pi) - math.pi
-                si[3:] = angles
-        raw = si[self._order] / self._to_si
+                pose[3:] = angles
+        raw = pose[self._order] / self._to_si
         return np.array([a.from_device(v) for a, v in zip(self.config.axes, raw, strict=True)])
-
-    def _last_path_si(self) -> np.ndarray:
-        """The last commanded sample in the client's order and SI units, before any
-        orientation conversion (Euler angles in rad)."""
-        raw = np.array(
-            [a.to_device(v) for a, v in zip(self.config.axes, self._last_path, strict=True)]
-        ) * self._to_si
-        out = np.empty(6)
-        out[self._order] = raw
-        return out

@@ -3,8 +3,8 @@
 Each controller cycle the script reads ``cmd = input_int_register_0`` (plus the register
 offset injected into the script) and answers through ``output_int_register_0``:
 
-- realtime commands (servoJ 11, servoL 24, speedJ 9, speedL 10, watchdog 99, and the other
-  ids the script lists as realtime) are applied every cycle; the status stays 1 (ready);
+- realtime commands (servoJ 11, servoL 24, speedJ 9, speedL 10, and the other ids the
+  script lists as realtime) are applied every cycle; the status stays 1 (ready);
 - any other command runs once (the script notes it is executing) and the status becomes 2
   (done) when it has finished; blocking ones (synchronous moveJ/moveL, servoStop,
   speedStop, stopJ/stopL) only when the arm has come to rest. The client then writes
@@ -14,9 +14,13 @@ offset injected into the script) and answers through ``output_int_register_0``:
 Command ids (``include/ur_rtde/rtde.h``): 1 moveJ, 2 moveJ_IK, 3 moveL, 4 moveL_FK,
 9 speedJ, 10 speedL, 11 servoJ, 15 speedStop, 16 servoStop, 24 servoL, 33 stopL, 34 stopJ,
 35 setWatchdog, 99 watchdog, 255 stopScript. Others are acknowledged and counted as
-unsupported. Arguments come from the input registers exactly as the script reads them:
-q or pose in double registers 0..5, speed 6, acceleration 7, servo time 8, lookahead 9,
-gain 10; ``async`` in int register 1; stop decelerations in double register 0.
+unsupported. ``setWatchdog`` (35) arms the controller's RTDE watchdog on the command register
+(``rtde_set_watchdog(..., "stop")``, checked by the controller each cycle, removed with the
+program); ``kickWatchdog`` sends no command: the client writes cmd 0 (its type 99 is replaced
+by NO_CMD in ``RTDE::send``), which feeds the watchdog like any write of the register.
+Arguments come from the input registers exactly as the script reads them: q or pose in
+double registers 0..5, speed 6, acceleration 7, servo time 8, lookahead 9, gain 10; ``async``
+in int register 1; stop decelerations in double register 0.
 """
 
 from __future__ import annotations
@@ -45,8 +49,8 @@ COMMAND_NAMES: dict[int, str] = {
     99: "watchdog",
     255: "stopScript",
 }
-#: Ids the script processes every cycle without the done handshake (its list, plus 99).
-REALTIME_IDS = frozenset({6, 9, 10, 11, 24, 25, 26, 27, 38, 58, 66, 67, 68, 69, 70, 71, 99})
+#: Ids the script processes every cycle without the done handshake (its list).
+REALTIME_IDS = frozenset({6, 9, 10, 11, 24, 25, 26, 27, 38, 58, 66, 67, 68, 69, 70, 71})
 MOTION_IDS = frozenset({1, 2, 3, 4, 9, 10, 11, 12, 24})
 STATUS_READY = 1
 STATUS_DONE = 2

@@ -5,8 +5,9 @@ One single-threaded loop (``selectors``) does everything, so it must run in its 
 125 Hz CB3, paced against absolute deadlines in real time):
 
 1. fire due faults (:mod:`.faults`);
-2. run one pass of the uploaded control script over the input registers
-   (:mod:`.control_script`);
+2. check the RTDE watchdog a running script set (the program stops when the command register
+   went unwritten for 1 / min_frequency), then run one pass of the uploaded control script
+   over the input registers (:mod:`.control_script`);
 3. integrate the joint dynamics (:mod:`.robot`) over one period (a slowed cycle: its whole
    stretched period, so the arm keeps real time while packages come late);
 4. send a data package to every started RTDE connection whose frequency is due.
@@ -182,7 +183,9 @@ class Controller:
         self.first_motion_s: float | None = None
         self.script_uploads = 0
         self.script_commands: list[str] = []
-        self.last_input_s = 0.0
+        #: input register name -> when a data package last wrote it (monotonic s)
+        self.updated_s: dict[str, float] = {}
+        self.watchdog_fired_after_s: float | None = None
         self._program_start_at: float | None = None
         self._pending_script = ""
         self._start_s = 0.0
@@ -386,7 +389,9 @@ class Controller:
         _, values = rtde_wire.unpack_data(recipe.types, payload)
         written = dict(zip(recipe.names, values, strict=False))
         self.registers.update(written)
-        self.last_input_s = time.monotonic()
+        now_s = time.monotonic()
+        for name in written:
+            self.updated_s[name] = now_s
         self._record_command(written)
 
     def _record_command(self, written: dict[str, object]) -> None:
@@ -467,7 +472,6 @@ class Controller:
             int(int_offset.group(1)) if int_offset else 0,
             int(float_offset.group(1)) if float_offset else 0,
         )
-        self.last_input_s = time.monotonic()
 
     # --- the control cycle ---------------------------------------------------------------
     def _cycle(self, now_s: float) -> None:
@@ -477,8 +481,7 @@ class Controller:
             self._start_program()
         script = self.script
         if script is not None and script.running:
-            if script.watchdog_hz > 0 and now_s - self.last_input_s > 1.0 / script.watchdog_hz:
-                script.stop("RTDE watchdog timed out")
+            self._check_watchdog(script, now_s)
             script.cycle(self.registers)
         # One period per cycle; a slowed cycle integrates its whole stretched period so the
         # arm still moves in real time while data packages come late.
@@ -488,6 +491,19 @@ class Controller:
         self.time_s += steps * self.dt_s
         self._cache = {}
         self._send_data()
+
+    def _check_watchdog(self, script: ControlScript, now_s: float) -> None:
+        """rtde_set_watchdog(variable, min_frequency, "stop") as the script calls it: the
+        program stops when no data package has written the watched input register (the
+        command register, input_int_register_0 + offset) for 1 / min_frequency. A package
+        writing other registers, or another connection's, does not feed it."""
+        if script.watchdog_hz <= 0:
+            return
+        # the package that set the watchdog wrote the register: its arrival is the start
+        last_s = self.updated_s.get(f"input_int_register_{script.int_offset}", now_s)
+        if now_s - last_s > 1.0 / script.watchdog_hz:
+            self.watchdog_fired_after_s = now_s - last_s
+            script.stop("RTDE watchdog timed out")
 
     def _fire_faults(self, now_s: float) -> None:
         plan = self.faults
@@ -653,6 +669,8 @@ class Controller:
             "runtime_state": self.runtime_state,
             "program_running": self.runtime_state == RUNTIME_PLAYING,
             "stop_reason": script.stop_reason if script else "",
+            "watchdog_hz": script.watchdog_hz if script else 0.0,
+            "watchdog_fired_after_s": self.watchdog_fired_after_s,
             "robot_status_bits": self.robot_status_bits,
             "safety_status_bits": self.safety_status_bits,
             "protective_stopped": self.protective,

@@ -69,8 +69,13 @@ def wait_for(predicate, timeout_s=3.0):
 """
 
 
-def run_client(host: str, body: str, timeout_s: float = CLIENT_TIMEOUT_S) -> dict:
-    """Run ``body`` (Python using the real client, filling ``out``) in a subprocess."""
+def run_client(
+    host: str, body: str, timeout_s: float = CLIENT_TIMEOUT_S, crash_on_drop: bool = False
+) -> dict | None:
+    """Run ``body`` (Python using the real client, filling ``out``) in a subprocess.
+
+    ``crash_on_drop``: ur_rtde 1.6.5 sometimes segfaults when it tries to reconnect after the
+    connection dropped (about 1 run in 50 here); then return None instead of failing."""
     code = CLIENT_PREAMBLE + textwrap.dedent(body) + "\nprint(json.dumps(out), flush=True)\n"
     result = subprocess.run(
         [sys.executable, "-c", code, host],
@@ -79,6 +84,9 @@ def run_client(host: str, body: str, timeout_s: float = CLIENT_TIMEOUT_S) -> dic
         timeout=timeout_s,
         cwd=REPO_ROOT,
     )
+    if crash_on_drop and result.returncode == -signal.SIGSEGV:
+        assert "reconnecting" in result.stderr, result.stderr
+        return None
     assert result.returncode == 0, f"client failed ({result.returncode}):\n{result.stderr}"
     lines = result.stdout.strip().splitlines()
     assert lines, f"client printed nothing; stderr:\n{result.stderr}"
@@ -418,6 +426,50 @@ def test_raw_slow_cycles_stretch_the_package_spacing():
     np.testing.assert_allclose(np.diff(stamps), 3 * 0.002, atol=1e-9)
 
 
+def test_raw_watchdog_is_fed_only_by_writes_of_the_command_register():
+    """rtde_set_watchdog("input_int_register_0", f, "stop"): packages writing the command
+    register keep the program running (any value, as kickWatchdog's cmd 0); another
+    connection's packages writing other registers do not, and the program stops."""
+    with start_controller(version="5.11") as sim:
+        owner, other = RawRtde(sim.host), RawRtde(sim.host)
+        script = socket.create_connection((sim.host, 30003), timeout=5.0)
+        try:
+            names = b"input_int_register_0,input_double_register_0,"
+            recipe, types = rtde_wire.parse_setup_reply(owner.request("I", names).payload)
+            other_recipe, other_types = rtde_wire.parse_setup_reply(
+                other.request("I", b"input_int_register_5,").payload
+            )
+            assert owner.request("S").payload == other.request("S").payload == b"\x01"
+            script.sendall(b"def prog():\n  global reg_offset_int = 0\n  sync()\nend\n")
+            deadline = time.monotonic() + 5.0
+            while not sim.snapshot()["program_running"] and time.monotonic() < deadline:
+                time.sleep(0.01)
+
+            def write(raw: RawRtde, rid: int, kinds: list, values: list) -> None:
+                package = rtde_wire.pack_data(rid, kinds, values)
+                raw.sock.sendall(rtde_wire.encode(ord("U"), package))
+
+            write(owner, recipe, types, [35, 5.0])  # setWatchdog(5 Hz): 200 ms without a write
+            for _ in range(60):  # 0.6 s of kicks (cmd 0) every 10 ms
+                write(owner, recipe, types, [0, 0.0])
+                time.sleep(0.01)
+            kicked = sim.snapshot()
+            for _ in range(100):  # only the other connection writes, for up to 1 s
+                write(other, other_recipe, other_types, [7])
+                time.sleep(0.01)
+                if not sim.snapshot()["program_running"]:
+                    break
+            stopped = sim.snapshot()
+        finally:
+            owner.close()
+            other.close()
+            script.close()
+    assert kicked["program_running"] and kicked["watchdog_hz"] == 5.0
+    assert not stopped["program_running"] and stopped["runtime_state"] == 1
+    assert stopped["stop_reason"] == "RTDE watchdog timed out"
+    assert stopped["watchdog_fired_after_s"] > 0.2  # never before its period
+
+
 def test_start_controller_validates_arguments():
     with pytest.raises(ControllerError, match="major"):
         start_controller(version="4.1")
@@ -667,15 +719,20 @@ def test_connection_drop_is_seen_by_both_interfaces():
             while time.monotonic() < t_end and (c.isConnected() or r.isConnected()):
                 t = c.initPeriod()
                 try:
-                    c.servoJ(q0, 0.5, 0.5, 0.002, 0.1, 300)
+                    if c.isConnected() and r.isConnected():  # narrows the crash below
+                        c.servoJ(q0, 0.5, 0.5, 0.002, 0.1, 300)
                 except RuntimeError as error:
                     # servoJ itself may hit the dead socket and fail to reconnect
                     out["servoj_raised"].append(str(error))
                 c.waitPeriod(t)
             out["after"] = [c.isConnected(), r.isConnected()]
             """,
+            crash_on_drop=True,
         )
         snap = sim.snapshot()
+    assert snap["dropped"] and snap["connections"] == []
+    if out is None:  # the client crashed reconnecting (its bug): the drop was seen
+        return
     assert out["before"] == [True, True]
     assert out["after"] == [False, False]
     assert all("connecting" in message for message in out["servoj_raised"])
