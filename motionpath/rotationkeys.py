@@ -92,6 +92,11 @@ class RotationGroup:
     def output_columns(self) -> tuple[str, ...]:
         return tuple(f"{self.name}.{s}" for s in self.output.suffixes())
 
+    @property
+    def output_unit(self) -> str:
+        """Unit of the output columns: none for quaternion components, else the angle unit."""
+        return "" if self.output.kind == "quaternion" else self.unit
+
     def rate_columns(self) -> tuple[str, ...]:
         """Angular velocity then angular acceleration columns (world axes)."""
         return tuple(f"{self.name}.w{a}" for a in "xyz") + tuple(

@@ -95,3 +95,17 @@ def test_angular_limits_refuse_to_stream(tmp_path):
     res = cli("stream", fast, "--device", device, "--dry-run", "-q")
     assert res.returncode == 1
     assert "angular velocity" in res.stderr and "nothing was moved" in res.stderr
+
+
+def test_quaternion_outputs_stream_without_a_unit():
+    from motionpath.curves import build_curves
+    from motionpath.devices.source import stream_source
+    from motionpath.pathfile import load_path
+    from motionpath.timing import timed_curve
+
+    path = load_path(ROOT / "configs" / "ur-tool-quaternion.yaml")
+    curves = build_curves(path)
+    widened, _ = stream_source(path, curves, timed_curve(path, curves, 100.0))
+    units = {c.name: c.unit for c in widened.channels}
+    assert [units[f"tool.q{a}"] for a in "xyzw"] == ["", "", "", ""]
+    assert units["x"] == "m"

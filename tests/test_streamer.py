@@ -103,6 +103,11 @@ def test_spin_comes_from_the_argument_else_the_device_file_else_the_default() ->
     spun = dataclasses.replace(config, spin_s=0.004)
     assert Streamer(LoopbackDevice(spun), spun, plan).pacer.spin_s == 0.004
     assert Streamer(LoopbackDevice(spun), spun, plan, spin_s=0.0).pacer.spin_s == 0.0
+    # a device with its own (precise) clock: no spin unless asked for
+    timed = LoopbackDevice(config)
+    timed.clock = ManualClock()
+    assert Streamer(timed, config, plan).pacer.spin_s == 0.0
+    assert Streamer(timed, spun, plan).pacer.spin_s == 0.004
 
 
 def test_every_sample_goes_out_on_its_absolute_deadline() -> None:
@@ -404,3 +409,24 @@ def test_no_sample_outside_the_limits_is_ever_sent(first, steps, gaps, start, st
     v, a = fd(sent, PERIOD_S)
     assert np.all(np.abs(v) <= VEL_LIMITS * (1 + 1e-6) + 1e-9)
     assert np.all(np.abs(a) <= ACC_LIMITS * (1 + 1e-6) + 1e-6)
+
+
+def _documented_streams() -> list[tuple[str, str]]:
+    """(path, device) of each `motionpath stream PATH --device DEVICE` a device file shows."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    pairs = []
+    for dev in sorted((root / "configs" / "devices").glob("*.yaml")):
+        text = dev.read_text()
+        for m in re.finditer(r"motionpath stream (\S+\.yaml) --device (\S+\.yaml)", text):
+            pairs.append((str(root / m[1]), str(root / m[2])))
+    return pairs
+
+
+@pytest.mark.parametrize(("path", "device"), _documented_streams())
+def test_documented_example_streams_dry_run(path, device) -> None:
+    from cli.main import main
+
+    assert main(["stream", path, "--device", device, "--dry-run", "-q"]) == 0

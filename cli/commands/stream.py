@@ -120,7 +120,10 @@ def run(args: argparse.Namespace) -> int:
         if args.dry_run:
             from motionpath.devices.pacing import ManualClock
 
-            config = dataclasses.replace(config, driver="loopback", settings={}, port=None)
+            start = _dry_run_start(plan)
+            config = dataclasses.replace(
+                config, driver="loopback", settings={"start": start}, port=None
+            )
             clock = ManualClock()
             label = f"{config.name} (dry run: loopback)"
         else:
@@ -160,6 +163,19 @@ def _frames(args, path, curves, config) -> int:
           f"of {plan.frame.size}" + (f"; log: {args.log}" if args.log else ""),
           file=sys.stderr)  # fmt: skip
     return ExitStatus.OK if result.outcome == "completed" else ExitStatus.LIMITS_EXCEEDED
+
+
+def _dry_run_start(plan) -> dict[str, float]:
+    """Where the loopback "machine" is in a dry run: 0, or the nearest position inside the limits;
+    at the first sample for an axis without velocity and acceleration limits (its approach could
+    not be planned; such a device, e.g. UR quaternions, makes its own approach move)."""
+    start = {}
+    for c, lim in enumerate(plan.limits):
+        if lim.velocity is None or lim.acceleration is None:
+            start[lim.channel] = float(plan.positions[0, c])
+        elif lim.position is not None:
+            start[lim.channel] = min(max(0.0, lim.position[0]), lim.position[1])
+    return start
 
 
 def _resolve_sim_port(config, args, stack: contextlib.ExitStack):

@@ -76,7 +76,7 @@ def stream_source(path: Path, curves, timed: TimeCurve) -> tuple[Path, TimeCurve
     width = 0
     for r in oriented.rotations:
         for name in r.group.output_columns():
-            extra.append(_channel(name, r.group.unit, Limits()))
+            extra.append(_channel(name, r.group.output_unit, Limits()))
             width += 1
     known = set(path.channel_names)
     extra = [c for c in extra if c.name not in known]

@@ -12,10 +12,11 @@ stops at once with the device file's `on_fault` state, logs it and raises Device
 
 Optional device hooks (found with getattr; a device without them gets the behaviour above):
 `clock` (a Clock: the device's own time base, e.g. the UR client's waitPeriod, used when no
-clock is injected); `prepare_stream(rate_hz, event)` (told the rate and a log-event sink before
-open); `approach(goal, speed_fraction, limits, should_stop)` (makes its own move to the first
-sample, e.g. moveJ, instead of the streamed trapezoid, returning when there or when
-`should_stop()`; the streamer then still checks that it is there);
+clock is injected; its sleep must be precise, as the pacer then does not spin by default);
+`prepare_stream(rate_hz, event)` (told the rate and a log-event sink before open);
+`approach(goal, speed_fraction, limits, should_stop)` (makes its own move to the first sample,
+e.g. moveJ, instead of the streamed trapezoid, returning when there or when `should_stop()`; the
+streamer then still checks that it is there);
 `decelerate()` (on a stop request: comes to rest itself, e.g. servoStop, instead of the streamed
 stopping trajectory); `finish()` (after the whole path: lets the machine reach the last sample,
 e.g. a servo loop that trails by its lookahead, before the end stop).
@@ -50,9 +51,9 @@ from motionpath.limits import check_limits
 from motionpath.sampling import TimeCurve, sample
 
 DEFAULT_RATE_HZ = 100.0
-#: Pacer spin before each deadline: time.sleep here wakes up to ~1.5 ms late (p99.99, 2-vCPU VM;
-#: bench/RESULTS.md), so the last 1.5 ms are spun; at >= 667 Hz that is the whole period.
-DEFAULT_SPIN_S = 0.0015
+#: Pacer spin before each deadline: time.sleep here wakes ~1.5 ms late at p99.99 and up to 3 ms
+#: (2-vCPU VM; bench/RESULTS.md), so the last 2 ms are spun: at >= 500 Hz the whole period.
+DEFAULT_SPIN_S = 0.002
 
 
 @dataclass(frozen=True, eq=False)
@@ -250,12 +251,15 @@ class Streamer:
         self.device = device
         self.config = config
         self.plan = plan
-        self.clock = clock or getattr(device, "clock", None) or MonotonicClock()
+        device_clock = getattr(device, "clock", None)
+        self.clock = clock or device_clock or MonotonicClock()
         self.log = log
         self.on_status = on_status
         self.period_s = 1.0 / plan.rate_hz
         self.late_tolerance_s = 0.5 * self.period_s
-        spin = next(s for s in (spin_s, config.spin_s, DEFAULT_SPIN_S) if s is not None)
+        # a device's own clock waits precisely by itself (the UR client's waitPeriod spins)
+        default_spin = 0.0 if clock is None and device_clock is not None else DEFAULT_SPIN_S
+        spin = next(s for s in (spin_s, config.spin_s, default_spin) if s is not None)
         self.pacer = Pacer(self.clock, spin)
         self.stats = StreamStats()
         self.limits = plan.limits
