@@ -21,7 +21,12 @@ from motionpath.devices.log import StreamLog, read_log
 from motionpath.devices.loopback import LoopbackDevice
 from motionpath.devices.pacing import ManualClock, Pacer
 from motionpath.devices.safety import plan_stop, unit_trapezoid
-from motionpath.devices.streamer import DEFAULT_SPIN_S, Streamer, plan_stream
+from motionpath.devices.streamer import (
+    DEFAULT_SPIN_S,
+    DEVICE_CLOCK_SPIN_S,
+    Streamer,
+    plan_stream,
+)
 from motionpath.errors import DeviceError, LimitExceededError
 from motionpath.pathfile import parse_path
 
@@ -103,10 +108,10 @@ def test_spin_comes_from_the_argument_else_the_device_file_else_the_default() ->
     spun = dataclasses.replace(config, spin_s=0.004)
     assert Streamer(LoopbackDevice(spun), spun, plan).pacer.spin_s == 0.004
     assert Streamer(LoopbackDevice(spun), spun, plan, spin_s=0.0).pacer.spin_s == 0.0
-    # a device with its own (precise) clock: no spin unless asked for
+    # a device with its own (precise) clock: the pacer spins less
     timed = LoopbackDevice(config)
     timed.clock = ManualClock()
-    assert Streamer(timed, config, plan).pacer.spin_s == 0.0
+    assert Streamer(timed, config, plan).pacer.spin_s == DEVICE_CLOCK_SPIN_S < DEFAULT_SPIN_S
     assert Streamer(timed, spun, plan).pacer.spin_s == 0.004
 
 

@@ -12,7 +12,7 @@ stops at once with the device file's `on_fault` state, logs it and raises Device
 
 Optional device hooks (found with getattr; a device without them gets the behaviour above):
 `clock` (a Clock: the device's own time base, e.g. the UR client's waitPeriod, used when no
-clock is injected; its sleep must be precise, as the pacer then does not spin by default);
+clock is injected; its sleep should be precise: the pacer then spins only DEVICE_CLOCK_SPIN_S);
 `prepare_stream(rate_hz, event)` (told the rate and a log-event sink before open);
 `approach(goal, speed_fraction, limits, should_stop)` (makes its own move to the first sample,
 e.g. moveJ, instead of the streamed trapezoid, returning when there or when `should_stop()`; the
@@ -54,6 +54,10 @@ DEFAULT_RATE_HZ = 100.0
 #: Pacer spin before each deadline: time.sleep here wakes ~1.5 ms late at p99.99 and up to 3 ms
 #: (2-vCPU VM; bench/RESULTS.md), so the last 2 ms are spun: at >= 500 Hz the whole period.
 DEFAULT_SPIN_S = 0.002
+#: With a device's own clock (the UR client's waitPeriod, which spins by itself) only the wake-up
+#: of this process after it is spun: 0.5 ms (period error p99 0.04-0.21 ms at 500 Hz, 0.3-0.5
+#: with none; bench/bench_ur.py)
+DEVICE_CLOCK_SPIN_S = 0.0005
 
 
 @dataclass(frozen=True, eq=False)
@@ -257,8 +261,8 @@ class Streamer:
         self.on_status = on_status
         self.period_s = 1.0 / plan.rate_hz
         self.late_tolerance_s = 0.5 * self.period_s
-        # a device's own clock waits precisely by itself (the UR client's waitPeriod spins)
-        default_spin = 0.0 if clock is None and device_clock is not None else DEFAULT_SPIN_S
+        own = clock is None and device_clock is not None
+        default_spin = DEVICE_CLOCK_SPIN_S if own else DEFAULT_SPIN_S
         spin = next(s for s in (spin_s, config.spin_s, default_spin) if s is not None)
         self.pacer = Pacer(self.clock, spin)
         self.stats = StreamStats()
