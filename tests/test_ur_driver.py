@@ -88,6 +88,31 @@ def stream_argv(path: Path, device: Path, host: str, log: Path) -> list[str]:
             "--port", host, "--log", str(log), "-q"]
 
 
+def start_stream_into_path(
+    path: Path, device: Path, host: str, log: Path, commands: int = 300
+) -> subprocess.Popen:
+    """`motionpath stream` in the background, returned once `commands` samples are logged (or
+    after 20 s)."""
+    proc = subprocess.Popen(
+        stream_argv(path, device, host, log),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+    )
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        text = log.read_text() if log.exists() else ""
+        if text.count(",cmd,") > commands:
+            break
+        time.sleep(0.05)
+    return proc
+
+
+def end_process(proc: subprocess.Popen) -> None:
+    """Kill `proc` if it still runs (a test that failed half way)."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.communicate(timeout=5)
+
+
 def stream(path: Path, device: Path, host: str, log: Path) -> subprocess.CompletedProcess:
     return subprocess.run(
         stream_argv(path, device, host, log),
@@ -284,21 +309,27 @@ def test_servoj_path_moves_the_arm_through_every_logged_sample(tmp_path):
     assert any("servoStop + stopScript sent" in e for e in log.events)
 
 
-@needs_client
-def test_servol_tool_path_ends_at_the_last_pose(tmp_path):
-    path = tmp_path / "tool.yaml"
-    text = (REPO / "configs/ur-tool-path.yaml").read_text()
-    for old, new in (("t: 1.0,", "t: 0.5,"), ("t: 2.0,", "t: 1.0,"), ("t: 3.0,", "t: 1.5,"),
-                     ("t: 4.0,", "t: 2.0,")):
+#: key times of the tool examples halved: 2 s at 500 Hz
+HALF_TIMES = (("t: 1.0,", "t: 0.5,"), ("t: 2.0,", "t: 1.0,"), ("t: 3.0,", "t: 1.5,"),
+              ("t: 4.0,", "t: 2.0,"))
+
+
+def stream_tool_example(tmp_path: Path, source: Path, device: Path, more=()):
+    """Stream a tool example at double speed from AWAY_Q_RAD and check what every servoL stream
+    must: exit 0, the logged samples are the planned ones and all were sent, one moveL, a servoL
+    per sample, one servoStop and stopScript. Returns (log, plan, controller snapshot)."""
+    text = source.read_text()
+    for old, new in HALF_TIMES + tuple(more):
         text = text.replace(old, new)
+    path = tmp_path / source.name
     path.write_text(text)
-    log_file = tmp_path / "servol.csv"
+    log_file = tmp_path / f"{source.stem}.csv"
     with start_controller(version="5.11", initial_q=AWAY_Q_RAD) as sim:
-        result = stream(path, TOOL_DEVICE, sim.host, log_file)
+        result = stream(path, device, sim.host, log_file)
         snap = sim.snapshot()
     assert result.returncode == 0, result.stderr
     log = read_log(log_file)
-    plan = planned(path, TOOL_DEVICE, sim.host)
+    plan = planned(path, device, sim.host)
     assert plan.shape[0] == 1001  # 2 s at 500 Hz
     sample, cmd = path_cmds(log)
     np.testing.assert_allclose(cmd, plan[sample], atol=1e-7)
@@ -306,6 +337,12 @@ def test_servol_tool_path_ends_at_the_last_pose(tmp_path):
     counts = snap["command_counts"]
     assert counts["moveL"] == 1 and counts["servoL"] == sample.size + hold_count(log)
     assert counts["servoStop"] == 1 and counts["stopScript"] == 1
+    return log, plan, snap
+
+
+@needs_client
+def test_servol_tool_path_ends_at_the_last_pose(tmp_path):
+    log, plan, snap = stream_tool_example(tmp_path, REPO / "configs/ur-tool-path.yaml", TOOL_DEVICE)
     pose = kinematics.forward_kinematics(np.array(snap["actual_q"]))
     np.testing.assert_allclose(pose[:3], plan[-1, :3], atol=1e-3)
     np.testing.assert_allclose(
@@ -319,29 +356,12 @@ def test_servol_tool_path_ends_at_the_last_pose(tmp_path):
 
 @needs_client
 def test_quaternion_tool_path_ends_at_the_last_pose(tmp_path):
-    path = tmp_path / "quat.yaml"
-    text = QUAT_PATH.read_text()
-    for old, new in (("t: 1.0,", "t: 0.5,"), ("t: 2.0,", "t: 1.0,"), ("t: 3.0,", "t: 1.5,"),
-                     ("t: 4.0,", "t: 2.0,"), ("angular_velocity: 0.5", "angular_velocity: 1.0"),
-                     ("angular_acceleration: 2.0", "angular_acceleration: 8.0")):
-        text = text.replace(old, new)
-    path.write_text(text)
-    log_file = tmp_path / "quat.csv"
-    with start_controller(version="5.11", initial_q=AWAY_Q_RAD) as sim:
-        result = stream(path, QUAT_DEVICE, sim.host, log_file)
-        snap = sim.snapshot()
-    assert result.returncode == 0, result.stderr
-    log = read_log(log_file)
-    assert log.end == "completed" and log.channels[3:] == ("tool.qx", "tool.qy", "tool.qz",
-                                                           "tool.qw")
-    plan = planned(path, QUAT_DEVICE, sim.host)
-    assert plan.shape == (1001, 7)  # 2 s at 500 Hz, x y z and the quaternion
-    sample, cmd = path_cmds(log)
-    np.testing.assert_allclose(cmd, plan[sample], atol=1e-7)
-    assert sample[-1] == plan.shape[0] - 1
-    counts = snap["command_counts"]
-    assert counts["moveL"] == 1 and counts["servoL"] == sample.size + hold_count(log)
-    assert counts["servoStop"] == 1 and counts["stopScript"] == 1
+    faster = (("angular_velocity: 0.5", "angular_velocity: 1.0"),
+              ("angular_acceleration: 2.0", "angular_acceleration: 8.0"))
+    log, plan, snap = stream_tool_example(tmp_path, QUAT_PATH, QUAT_DEVICE, faster)
+    assert log.end == "completed"
+    assert log.channels[3:] == ("tool.qx", "tool.qy", "tool.qz", "tool.qw")
+    assert plan.shape[1] == 7  # x y z and the quaternion
     # the arm ends at the last pose: forward kinematics of its joints
     pose = kinematics.forward_kinematics(np.array(snap["actual_q"]))
     np.testing.assert_allclose(pose[:3], plan[-1, :3], atol=1e-3)
@@ -383,24 +403,13 @@ def test_a_killed_process_leaves_the_stop_to_the_controllers_watchdog(
     )
     log_file = tmp_path / "kill.csv"
     with start_controller(version="5.11", initial_q=np.deg2rad(HOME_DEG)) as sim:
-        proc = subprocess.Popen(
-            stream_argv(path, device, sim.host, log_file),
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
-        )
+        proc = start_stream_into_path(path, device, sim.host, log_file)
         try:
-            deadline = time.monotonic() + 20.0
-            while time.monotonic() < deadline:  # well into the path
-                text = log_file.read_text() if log_file.exists() else ""
-                if text.count(",cmd,") > 300:
-                    break
-                time.sleep(0.05)
             pid = client_pid(log_file)
             os.kill(pid if victim == "worker" else proc.pid, sig)
             _, stderr = proc.communicate(timeout=STREAM_TIMEOUT_S)
         finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.communicate(timeout=5)
+            end_process(proc)
         assert process_gone(pid)
         if watchdog_hz:
             snap = wait_for_stop(sim)
@@ -500,23 +509,12 @@ def test_sigint_decelerates_with_servostop(tmp_path):
     path = joint_path(tmp_path, 3.0)
     log_file = tmp_path / "sigint.csv"
     with start_controller(version="5.11", initial_q=np.deg2rad(HOME_DEG)) as sim:
-        proc = subprocess.Popen(
-            stream_argv(path, JOINT_DEVICE, sim.host, log_file),
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
-        )
+        proc = start_stream_into_path(path, JOINT_DEVICE, sim.host, log_file)
         try:
-            deadline = time.monotonic() + 20.0
-            while time.monotonic() < deadline:  # wait until it is well into the path
-                text = log_file.read_text() if log_file.exists() else ""
-                if text.count(",cmd,") > 300:
-                    break
-                time.sleep(0.05)
             proc.send_signal(signal.SIGINT)
             _, stderr = proc.communicate(timeout=STREAM_TIMEOUT_S)
         finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.communicate(timeout=5)
+            end_process(proc)
         snap = sim.snapshot()
     assert proc.returncode == 1, stderr
     log = read_log(log_file)
