@@ -256,9 +256,11 @@ def test_fault_slow_servo_past_the_timeout_trips(tmp_path) -> None:
 
 
 def test_slow_servo_within_the_timeout_costs_deadlines_not_safety(tmp_path) -> None:
-    # servo 1 answers first (also for the whole fast sync read): 15 ms, over the 10 ms period
+    # blocking reads (plain sync read): servo 1 answers after 15 ms, over the 10 ms period
     with start_bus(ids=(1, 2), faults="slow=1:15") as b:
-        streamer, plan = stream_short(b.port, tmp_path / "slow.csv")
+        streamer, plan = stream_short(
+            b.port, tmp_path / "slow.csv", settings={"fast_sync_read": False}
+        )
         result = streamer.run()
     assert result.outcome == "completed"
     assert result.stats.missed_deadlines > 0 and result.stats.skipped > 0
@@ -267,6 +269,24 @@ def test_slow_servo_within_the_timeout_costs_deadlines_not_safety(tmp_path) -> N
     assert data.end == "completed" and np.all(np.diff(t_cmd) > 0.5 / plan.rate_hz)  # no bursts
     # whatever was skipped, the path's last sample was sent
     assert data.commanded[1][-1] == plan.time_s.size - 1
+
+
+def test_slow_replies_cost_pipelined_reads_not_deadlines(tmp_path) -> None:
+    # the fast sync read is pipelined: sent after the goals, its reply (15 ms late: servo 1
+    # answers first for all) collected while waiting; reads due meanwhile are left out
+    with start_bus(ids=(1, 2), faults="slow=1:15") as b:
+        streamer, plan = stream_short(b.port, tmp_path / "slow.csv")
+        result = streamer.run()
+    stats = result.stats
+    assert result.outcome == "completed"
+    assert stats.reads_left_out > 0 and min(stats.read_s) >= 0.014
+    assert stats.skipped <= stats.sent // 100  # blocking reads skip about half the samples here
+    data = read_log(tmp_path / "slow.csv")
+    _, meas_sample, meas = data.measured
+    on_path = meas_sample >= 0
+    assert on_path.sum() >= stats.sent // 3  # about one read per 2 cycles (15 ms / 10 ms)
+    # each measurement is logged with the sample it was requested after
+    assert np.all(np.diff(meas_sample[on_path]) >= 1)
 
 
 # ----- the command line -------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from motionpath.curves import build_curves
-from motionpath.devices.base import StopMode
+from motionpath.devices.base import StopMode, TransientTimeoutError
 from motionpath.devices.devicefile import parse_device_file
 from motionpath.devices.log import StreamLog, read_log
 from motionpath.devices.loopback import LoopbackDevice
@@ -83,6 +83,37 @@ class SlowDevice(LoopbackDevice):
         self.send_times.append(self.clock.time_s)
         self.clock.advance(self.delays.get(len(self.sent), 0.0))
         super().send(position)
+
+
+class PipelinedDevice(LoopbackDevice):
+    """A loopback whose reads are pipelined: a reply is ready `reply_s` of fake time after its
+    request; `lost` request numbers never get one and time out after `timeout_s`."""
+
+    pipelined_feedback = True
+
+    def __init__(self, config, clock: ManualClock, reply_s: float, lost=(), timeout_s=0.034):
+        super().__init__(config)
+        self.clock = clock
+        self.reply_s, self.lost, self.timeout_s = reply_s, set(lost), timeout_s
+        self.requests: list[tuple[float, int]] = []  # (time, sends so far)
+        self._out: tuple[float, np.ndarray, bool] | None = None
+
+    def request_positions(self) -> None:
+        assert self._out is None, "a second read while one is out"
+        lost = len(self.requests) in self.lost
+        self.requests.append((self.clock.time_s, len(self.sent)))
+        self._out = (self.clock.time_s, super().read_positions(), lost)
+
+    def poll_positions(self):
+        t_request, meas, lost = self._out
+        waited = self.clock.time_s - t_request
+        if lost and waited > self.timeout_s:
+            self._out = None
+            raise TransientTimeoutError("no reply")
+        if lost or waited < self.reply_s:
+            return None
+        self._out = None
+        return meas
 
 
 def fd(values: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -435,3 +466,38 @@ def test_documented_example_streams_dry_run(path, device) -> None:
     from cli.main import main
 
     assert main(["stream", path, "--device", device, "--dry-run", "-q"]) == 0
+
+
+def test_pipelined_reads_never_delay_the_sends() -> None:
+    _, config, plan = make()
+    clock = ManualClock()
+    # replies take 1.5 periods: every other due read is left out, no send is late
+    device = PipelinedDevice(config, clock, reply_s=1.5 * PERIOD_S, lost={5})
+    log_rows = []
+    streamer = Streamer(device, config, plan, clock=clock)
+    streamer._log_meas = lambda meas, sample: log_rows.append((clock.time_s, sample, meas))
+    result = streamer.run()
+    st = result.stats
+    assert result.outcome == "completed" and st.late == 0 and st.skipped == 0
+    assert max(st.lateness_s) < 1e-4
+    assert st.reads_left_out > 0 and st.comm_errors == 1  # the lost reply timed out
+    path_reads = [r for r in log_rows if r[1] >= 0]
+    # about one read per two cycles; each logged with the sample sent right before its request
+    assert len(path_reads) >= plan.time_s.size // 2 - 20
+    for _, sample, meas in path_reads:
+        assert np.allclose(meas, plan.positions[sample], atol=1e-9)
+    assert np.all(np.diff([r[1] for r in path_reads]) >= 2)  # one read out at a time
+
+
+def test_pipelined_reads_still_trip_on_a_following_error() -> None:
+    _, config, plan = make()
+    clock = ManualClock()
+
+    class StuckPan(PipelinedDevice):
+        def poll_positions(self):
+            meas = super().poll_positions()
+            return None if meas is None else np.array([0.0, meas[1]])  # pan never moves
+
+    streamer = Streamer(StuckPan(config, clock, reply_s=0.5 * PERIOD_S), config, plan, clock=clock)
+    with pytest.raises(DeviceError, match="following error on pan"):
+        streamer.run()

@@ -51,6 +51,7 @@ ADDR_PROFILE_VEL = 112
 ADDR_GOAL = 116
 ADDR_PRESENT_VELOCITY = 128  # 128..131 velocity, 132..135 position: one 8-byte read
 READ_LENGTH = 8
+FAST_BLOCK = READ_LENGTH + 4  # a servo's part of a fast sync read reply: ERR ID data CRC2
 ALERT_BIT = 0x80
 OPERATING_MODES = {"position": 3, "extended_position": 4}
 GOAL_RANGE = {3: (0, 4095), 4: (-1_048_575, 1_048_575)}
@@ -158,6 +159,7 @@ class DynamixelDevice:
                 )
         self._sdk: Any = None
         self._stale = False
+        self._pending = False  # a fast sync read sent whose reply `poll_positions` collects
         self._port: Any = None
         self._ph: Any = None
         self._writer: Any = None
@@ -192,6 +194,9 @@ class DynamixelDevice:
                 raise DeviceError(f"cannot open {self.port_name}")
             if not self._port.setBaudRate(self.baud):
                 raise DeviceError(f"{self.port_name}: the SDK does not support {self.baud} baud")
+        # every instruction starts by flushing the input; not while a reply is on its way to us
+        flush = self._port.clearPort
+        self._port.clearPort = lambda: None if self._pending else flush()
         self._ph = sdk.PacketHandler(2.0)
         self._ping_all()
         for dxl_id in self.ids:
@@ -229,7 +234,50 @@ class DynamixelDevice:
 
     def read_positions(self) -> np.ndarray:
         """Present positions (axes,) in path units; velocities go to `last_velocities`."""
-        blocks = self._read_fast() if self.fast_sync_read else self._read_each()
+        if self._pending:  # a pipelined read nobody collected: drop its reply, read afresh
+            self._pending, self._stale = False, True
+        return self._positions(self._read_fast() if self.fast_sync_read else self._read_each())
+
+    # ----- pipelined feedback (streamer hooks) --------------------------------------------------
+
+    @property
+    def pipelined_feedback(self) -> bool:
+        """With the fast sync read (one reply packet) a read is started right after a send and
+        its reply collected while the streamer waits for the next deadline, so a slow reply
+        never delays the next goals (`request_positions`, `poll_positions`)."""
+        return self.fast_sync_read
+
+    def request_positions(self) -> None:
+        """Send the fast sync read instruction; `poll_positions` collects the reply."""
+        with self._io("fast sync read"):
+            result = self._reader.fastSyncReadTxPacket()
+            if result != self._sdk.COMM_SUCCESS:
+                raise DeviceError(f"fast sync read failed: {self._ph.getTxRxResult(result)}")
+        self._port.is_using = False  # the SDK's busy flag: goals may go out meanwhile
+        self._pending = True
+
+    def poll_positions(self) -> np.ndarray | None:
+        """Positions (axes,) once the reply to `request_positions` is all here, else None. A reply
+        still missing after the SDK's packet timeout (~34 ms) or corrupt raises
+        TransientDeviceError, as a blocking read would."""
+        if not self._pending:
+            return None
+        port = self._port
+        with self._io("fast sync read"):
+            if port.getBytesAvailable() < self._fast_reply_bytes and not port.isPacketTimeout():
+                return None
+            self._pending = False
+            raw, result, _ = self._ph.fastSyncReadRx(
+                port, self._sdk.BROADCAST_ID, FAST_BLOCK * len(self.ids)
+            )
+        return self._positions(self._fast_blocks(raw, result))
+
+    @property
+    def _fast_reply_bytes(self) -> int:
+        # header 4, id, length 2, instruction 0x55, then per servo ERR ID data(8) CRC2
+        return 8 + FAST_BLOCK * len(self.ids)
+
+    def _positions(self, blocks: dict[int, list[int]]) -> np.ndarray:
         pos = np.empty(len(self.ids))
         vel = np.empty(len(self.ids))
         for i, dxl_id in enumerate(self.ids):
@@ -407,12 +455,18 @@ class DynamixelDevice:
     def _read_fast(self) -> dict[int, list[int]]:
         """Fast sync read (0x8A): one reply packet with `ERR ID data(8) CRC2` per servo."""
         ph, port, sdk = self._ph, self._port, self._sdk
-        block = READ_LENGTH + 4
+        block = FAST_BLOCK
         with self._io("fast sync read"):
             result = self._reader.fastSyncReadTxPacket()
             if result != sdk.COMM_SUCCESS:
                 raise DeviceError(f"fast sync read failed: {ph.getTxRxResult(result)}")
             raw, result, _ = ph.fastSyncReadRx(port, sdk.BROADCAST_ID, block * len(self.ids))
+        return self._fast_blocks(raw, result)
+
+    def _fast_blocks(self, raw: list[int], result: int) -> dict[int, list[int]]:
+        """Each servo's 8 data bytes from a fast sync read reply; TransientDeviceError if not
+        whole."""
+        sdk, block = self._sdk, FAST_BLOCK
         if result != sdk.COMM_SUCCESS:
             self._check_result(sdk.BROADCAST_ID, result, "in the fast sync read (all servos)")
         raw = bytes(raw)

@@ -83,15 +83,22 @@ class Pacer:
     def restart(self, t0: float | None = None) -> None:
         self.t0 = self.clock.now() if t0 is None else t0
 
-    def wait_until(self, offset_s: float) -> float:
-        """Block until t0 + offset_s; returns the clock's time on waking (>= the deadline)."""
+    def wait_until(self, offset_s: float, idle: Callable[[], None] | None = None) -> float:
+        """Block until t0 + offset_s; returns the clock's time on waking (>= the deadline).
+
+        `idle` (e.g. collecting a reply) is called once first, then on every turn of the spin.
+        """
         deadline = self.t0 + offset_s
+        if idle is not None:
+            idle()
         now = self.clock.now()
         remaining = deadline - now
         if remaining > self.spin_s:
             self.clock.sleep(remaining - self.spin_s)
             now = self.clock.now()
         while now < deadline:
+            if idle is not None:
+                idle()
             now = self.clock.now()
         return now
 

@@ -19,7 +19,10 @@ e.g. moveJ, instead of the streamed trapezoid, returning when there or when `sho
 streamer then still checks that it is there);
 `decelerate()` (on a stop request: comes to rest itself, e.g. servoStop, instead of the streamed
 stopping trajectory); `finish()` (after the whole path: lets the machine reach the last sample,
-e.g. a servo loop that trails by its lookahead, before the end stop).
+e.g. a servo loop that trails by its lookahead, before the end stop); `pipelined_feedback`
+(True: reads are `request_positions()` right after a send and `poll_positions()` -> positions or
+None, called while the pacer waits, so a slow reply never delays the next sample; one read is out
+at a time and reads due meanwhile are left out, counted in `reads_left_out`).
 """
 
 from __future__ import annotations
@@ -58,6 +61,7 @@ DEFAULT_SPIN_S = 0.002
 #: of this process after it is spun: 0.5 ms (period error p99 0.04-0.21 ms at 500 Hz, 0.3-0.5
 #: with none; bench/bench_ur.py)
 DEVICE_CLOCK_SPIN_S = 0.0005
+DRAIN_TIMEOUT_S = 1.0  # the longest wait for a pipelined read's reply at the end of a segment
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,6 +173,7 @@ class StreamStats:
     skipped: int = 0
     late: int = 0
     reads: int = 0
+    reads_left_out: int = 0  # pipelined feedback: due while the previous read was still out
     comm_errors: int = 0
     lateness_s: list[float] = field(default_factory=list)
     latency_s: list[float] = field(default_factory=list)
@@ -202,6 +207,7 @@ class StreamStats:
             "late": self.late,
             "missed_deadlines": self.missed_deadlines,
             "reads": self.reads,
+            "reads_left_out": self.reads_left_out,
             "comm_errors": self.comm_errors,
             "period_error_p50_ms": 1e3 * pct(pe, 50),
             "period_error_p99_ms": 1e3 * pct(pe, 99),
@@ -275,6 +281,8 @@ class Streamer:
             ]
         )
         self._stop_requested = False
+        # pipelined feedback: (sample commanded before the read, sample index, read start time)
+        self._awaiting: tuple[tuple[float, np.ndarray] | None, int, float] | None = None
         self._streak = 0
         self._cycle = 0
         self._phase = "open"
@@ -443,9 +451,11 @@ class Streamer:
         to the sample due now instead of bursting. Returns early on a stop request."""
         n = rows.shape[0]
         every = self.config.feedback_every
+        pipelined = bool(every) and bool(getattr(self.device, "pipelined_feedback", False))
+        idle = self._collect if pipelined else None
         k = 0
         while k < n:
-            now = self.pacer.wait_until(offsets[k])
+            now = self.pacer.wait_until(offsets[k], idle)
             due = self.pacer.due_index(offsets, k, now)
             if due > k:
                 self.stats.skipped += due - k
@@ -460,12 +470,19 @@ class Streamer:
                     self._path_sent += 1
             self._cycle += 1
             if every and self._cycle % every == 0:
-                self._feedback(previous, int(samples[k]))
+                if pipelined:
+                    self._request(previous, int(samples[k]))
+                else:
+                    self._feedback(previous, int(samples[k]))
             if self.on_status is not None and self._cycle % self._status_every == 0:
                 self._report(int(k), n)
             if interruptible and self._stop_requested:
-                return
+                break
             k += 1
+        if pipelined:
+            self._drain()
+        if k < n:
+            return  # stopped early
         # keep the timebase continuous: the next segment starts one period after this one
         self.pacer.restart(self.pacer.t0 + float(offsets[-1]) + self.period_s)
 
@@ -490,14 +507,63 @@ class Streamer:
         return True
 
     def _feedback(self, previous: tuple[float, np.ndarray] | None, sample_index: int) -> None:
-        """Read positions; trip when one is further than its threshold from the sample commanded
-        one cycle earlier (the device has had a period to get there)."""
+        """Read positions (blocking), then `_measured`."""
         t_read = self.clock.now()
         try:
             meas = self.device.read_positions()
         except TransientDeviceError as exc:
             self._transient(exc)
             return
+        self._measured(meas, previous, sample_index, t_read)
+
+    def _request(self, previous: tuple[float, np.ndarray] | None, sample_index: int) -> None:
+        """Pipelined feedback: start a read now, collected by `_collect` while waiting for the
+        next deadlines. One read at a time: while one is out, a due read is left out."""
+        if self._awaiting is not None:
+            self.stats.reads_left_out += 1
+            return
+        t_read = self.clock.now()
+        try:
+            self.device.request_positions()
+        except TransientDeviceError as exc:
+            self._transient(exc)
+            return
+        self._awaiting = (previous, sample_index, t_read)
+
+    def _collect(self) -> None:
+        """The pacer's idle work: take the reply of the read out, once it is all here."""
+        if self._awaiting is None:
+            return
+        try:
+            meas = self.device.poll_positions()
+        except TransientDeviceError as exc:
+            self._awaiting = None
+            self._transient(exc)
+            return
+        if meas is not None:
+            previous, sample_index, t_read = self._awaiting
+            self._awaiting = None
+            self._measured(meas, previous, sample_index, t_read)
+
+    def _drain(self) -> None:
+        """Wait for the read still out (the device's own reply timeout ends it; else dropped
+        after DRAIN_TIMEOUT_S)."""
+        started = self.clock.now()
+        while self._awaiting is not None:
+            self._collect()
+            if self._awaiting is not None and self.clock.now() - started > DRAIN_TIMEOUT_S:
+                self._awaiting = None
+                self._event("a pipelined read got no reply: dropped")
+
+    def _measured(
+        self,
+        meas: np.ndarray,
+        previous: tuple[float, np.ndarray] | None,
+        sample_index: int,
+        t_read: float,
+    ) -> None:
+        """Log a measurement; trip when an axis is further than its threshold from the sample
+        commanded one cycle before the read (the device has had a period to get there)."""
         self.stats.read_s.append(self.clock.now() - t_read)
         self._streak = 0
         self.stats.reads += 1
