@@ -501,3 +501,16 @@ def test_pipelined_reads_still_trip_on_a_following_error() -> None:
     streamer = Streamer(StuckPan(config, clock, reply_s=0.5 * PERIOD_S), config, plan, clock=clock)
     with pytest.raises(DeviceError, match="following error on pan"):
         streamer.run()
+
+
+def test_the_garbage_collector_is_off_while_streaming_and_back_on_after() -> None:
+    import gc
+
+    _, config, plan = make()
+    clock = ManualClock()
+    seen = []
+    streamer = Streamer(LoopbackDevice(config), config, plan, clock=clock)
+    clock.call_at(1.0, lambda: seen.append(gc.isenabled()))
+    assert gc.isenabled()
+    streamer.run()
+    assert seen == [False] and gc.isenabled() and gc.get_freeze_count() == 0

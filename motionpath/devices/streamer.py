@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import gc
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -309,7 +310,13 @@ class Streamer:
     # ----- the run ------------------------------------------------------------------------------
 
     def run(self) -> StreamResult:
-        """Open, approach, stream, come to rest, close. Raises DeviceError on a fault."""
+        """Open, approach, stream, come to rest, close. Raises DeviceError on a fault.
+
+        The cyclic garbage collector is paused meanwhile (`gc_paused`)."""
+        with gc_paused():
+            return self._run()
+
+    def _run(self) -> StreamResult:
         outcome = "completed"
         try:
             self.device.open()
@@ -627,6 +634,23 @@ class Streamer:
                 self.stats.missed_deadlines,
             )
         )
+
+
+@contextlib.contextmanager
+def gc_paused() -> Iterator[None]:
+    """Collect once, then keep Python's cyclic garbage collector off until the end: its passes
+    over a grown heap took 0.7 ms and more in the middle of 1 kHz cycles (bench/RESULTS.md).
+    The loop frees its objects by reference counting; cycles wait for the end."""
+    was_enabled = gc.isenabled()
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        if was_enabled:
+            gc.enable()
 
 
 @contextlib.contextmanager
