@@ -5,9 +5,10 @@ set operating mode (position / extended position) and return delay (EEPROM: only
 torque briefly off, when they differ), profile velocity and acceleration, torque on, bus watchdog.
 Every cycle one GroupSyncWrite of the goal positions (116, 4 bytes); feedback is one GroupSyncRead
 of present velocity and position (128..135, 8 bytes), a fast sync read (0x8A, one reply packet)
-where the model has it. Values from the bus are unsigned: positions and velocities are
-sign-converted. A status packet with the alert bit set makes the driver read the hardware error
-status (70) and raise a DeviceError naming the fault.
+where the model has it; that one is pipelined (`pipelined_feedback`: sent after the goals, its
+reply collected while the streamer waits). Values from the bus are unsigned: positions and
+velocities are sign-converted. A status packet with the alert bit set makes the driver read the
+hardware error status (70) and raise a DeviceError naming the fault.
 
 Settings (device file `settings:` or URL query), all optional:
 
