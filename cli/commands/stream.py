@@ -220,7 +220,9 @@ def _stream(args, config, plan, clock, label: str, stack: contextlib.ExitStack) 
         f"{result.outcome}: {result.path_samples_sent} of {plan.time_s.size} path samples sent; "
         f"{s['missed_deadlines']} missed deadlines ({s['skipped']} skipped), period error p99 "
         f"{s['period_error_p99_ms']:.3f} ms, send latency p99 {s['latency_p99_ms']:.3f} ms, "
-        f"max following error {s['max_following_error']:.4g}, {s['comm_errors']} comm errors"
+        f"{s['reads']} position reads"
+        + (f" ({s['reads_left_out']} left out: a reply was due)" if s["reads_left_out"] else "")
+        + f", max following error {s['max_following_error']:.4g}, {s['comm_errors']} comm errors"
         + (f"; log: {args.log}" if args.log else ""),
         file=sys.stderr,
     )
