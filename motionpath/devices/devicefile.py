@@ -126,6 +126,12 @@ class DeviceConfig:
         """An error about `settings.<key>`, located in the file when known."""
         return PathFileError(f"settings.{key}: {message}", self.settings_locs.get(key))
 
+    def check_settings(self, known: tuple[str, ...]) -> None:
+        """Refuse a setting the driver does not know, naming it and the known ones."""
+        for key in self.settings:
+            if key not in known:
+                raise self.setting_error(key, f"unknown setting; known: {', '.join(known)}")
+
 
 def load_device_file(path: str | FsPath) -> DeviceConfig:
     """Load and validate a device file."""

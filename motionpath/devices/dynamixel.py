@@ -114,9 +114,7 @@ class DynamixelDevice:
     def __init__(self, config: DeviceConfig) -> None:
         self.config = config
         s = config.settings
-        for key in s:
-            if key not in SETTINGS:
-                raise config.setting_error(key, f"unknown setting; known: {', '.join(SETTINGS)}")
+        config.check_settings(SETTINGS)
         if not config.port:
             raise DeviceError("the dynamixel driver needs a `port:` (e.g. /dev/ttyUSB0)")
         self.port_name = config.port

@@ -178,9 +178,7 @@ class UrDevice:
     def __init__(self, config: DeviceConfig) -> None:
         self.config = config
         s = config.settings
-        for key in s:
-            if key not in SETTINGS:
-                raise config.setting_error(key, f"unknown setting; known: {', '.join(SETTINGS)}")
+        config.check_settings(SETTINGS)
         if not config.port:
             raise DeviceError(
                 "the ur driver needs the controller's address: `port: 192.168.0.10` or "
