@@ -8,6 +8,7 @@ whatever the path, nothing outside the limits is ever sent.
 from __future__ import annotations
 
 import dataclasses
+import io
 
 import numpy as np
 import pytest
@@ -85,6 +86,23 @@ class SlowDevice(LoopbackDevice):
         super().send(position)
 
 
+class StallingDevice(SlowDevice):
+    """A SlowDevice after whose send number k the whole process stops running for `stalls[k]`
+    seconds, starting 1 ms before the next deadline (while the pacer spins)."""
+
+    def __init__(self, config, clock, delays, stalls: dict[int, float]) -> None:
+        super().__init__(config, clock, delays)
+        self.stalls = stalls
+
+    def send(self, position) -> None:
+        k = len(self.sent)
+        super().send(position)
+        if k in self.stalls:
+            stall_s = self.stalls[k]
+            at_s = self.clock.time_s + PERIOD_S - 0.001
+            self.clock.call_at(at_s, lambda: self.clock.advance(stall_s))
+
+
 class PipelinedDevice(LoopbackDevice):
     """A loopback whose reads are pipelined: a reply is ready `reply_s` of fake time after its
     request; `lost` request numbers never get one and time out after `timeout_s`."""
@@ -131,6 +149,34 @@ def test_pacer_sleeps_then_spins_to_the_exact_deadline() -> None:
     assert 0 <= woke - (pacer.t0 + 0.010) < 2e-6
     assert clock.sleeps == 1  # one sleep, then spinning on now()
     assert pacer.due_index(np.arange(10) * 0.01, 3, pacer.t0 + 0.0551) == 5
+
+
+def test_pacer_tells_a_stall_of_the_process_from_its_own_idle_work() -> None:
+    clock = ManualClock(tick_s=1e-6)
+    pacer = Pacer(clock, spin_s=0.002)
+    # the process does not run from 9.5 to 12.5 ms: between two clock reads of the spin
+    clock.call_at(pacer.t0 + 0.0095, lambda: clock.advance(0.003))
+    woke = pacer.wait_until(0.010)
+    assert woke - (pacer.t0 + 0.010) == pytest.approx(0.0025, abs=1e-5)
+    assert pacer.woke_from_stall
+    assert pacer.stall_count == 1 and pacer.stall_max_s == pytest.approx(0.003, abs=1e-5)
+    assert pacer.last_stall[0] == pytest.approx(pacer.t0 + 0.0095, abs=1e-5)
+    # idle work (collecting a reply) that runs past the deadline is the loop's own, not a stall
+    slow = [True]
+
+    def idle() -> None:
+        if slow and clock.time_s > pacer.t0 + 0.0195:
+            slow.clear()
+            clock.advance(0.003)
+
+    woke = pacer.wait_until(0.020, idle)
+    assert woke - (pacer.t0 + 0.020) > 0.002
+    assert not pacer.woke_from_stall and pacer.stall_count == 1
+    # a stall that ends before the deadline is counted but makes nothing late
+    clock.call_at(pacer.t0 + 0.0285, lambda: clock.advance(0.0005))
+    woke = pacer.wait_until(0.030)
+    assert woke - (pacer.t0 + 0.030) < 2e-6 and not pacer.woke_from_stall
+    assert pacer.stall_count == 2 and pacer.stall_total_s == pytest.approx(0.0035, abs=1e-5)
 
 
 def test_spin_comes_from_the_argument_else_the_device_file_else_the_default() -> None:
@@ -181,6 +227,30 @@ def test_a_late_cycle_skips_ahead_without_a_burst() -> None:
     # after the hiccup, sends are back on the original grid (absolute deadlines)
     phase = ((t[-20:] - t0) / PERIOD_S) % 1.0
     assert np.all((phase < 1e-3) | (phase > 1 - 1e-3))
+
+
+def test_missed_deadlines_are_told_apart_by_cause_and_logged() -> None:
+    _, config, plan = make()
+    clock = ManualClock()
+    # after send 60 the process stalls for 3.5 periods from 1 ms before the next deadline: three
+    # deadlines pass while it is not running; send 90 itself takes 1.6 periods (the device's
+    # slowness, not a stall): the next sample goes 0.6 periods late
+    device = StallingDevice(config, clock, {90: 1.6 * PERIOD_S}, stalls={60: 3.5 * PERIOD_S})
+    out = io.StringIO()
+    log = StreamLog(out, plan.channels, plan.units, plan.rate_hz)
+    result = Streamer(device, config, plan, clock=clock, log=log).run()
+    st_ = result.stats
+    assert (st_.skipped, st_.late) == (3, 1)
+    assert st_.missed_in_stalls == 3 and st_.missed_by_stream == 1 and st_.missed_after_work == 1
+    assert st_.stalls == 1 and st_.stall_max_s == pytest.approx(3.5 * PERIOD_S, abs=1e-4)
+    summary = st_.summary()
+    assert summary["missed_in_stalls"] == 3
+    assert summary["stall_max_ms"] == pytest.approx(35, abs=0.1)
+    events = [line for line in out.getvalue().splitlines() if "stall:" in line]
+    assert len(events) == 1
+    assert "did not run for 35.00 ms" in events[0] and "3 sample(s) skipped" in events[0]
+    slow = [line for line in out.getvalue().splitlines() if "slow cycle:" in line]
+    assert len(slow) == 1 and "its send 16.00 ms; sent late" in slow[0]
 
 
 def test_jitter_does_not_accumulate_into_drift() -> None:

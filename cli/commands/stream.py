@@ -218,7 +218,19 @@ def _stream(args, config, plan, clock, label: str, stack: contextlib.ExitStack) 
     s = result.stats.summary()
     print(
         f"{result.outcome}: {result.path_samples_sent} of {plan.time_s.size} path samples sent; "
-        f"{s['missed_deadlines']} missed deadlines ({s['skipped']} skipped), period error p99 "
+        f"{s['missed_deadlines']} missed deadlines ({s['skipped']} skipped"
+        + (
+            f"; {s['missed_in_stalls']} while the process was stalled by the OS or host, "
+            f"up to {s['stall_max_ms']:.1f} ms"
+            if s["missed_in_stalls"]
+            else ""
+        )
+        + (
+            f"; {s['missed_after_work']} after a slow cycle (see the log's events)"
+            if s["missed_after_work"]
+            else ""
+        )
+        + "), period error p99 "
         f"{s['period_error_p99_ms']:.3f} ms, send latency p99 {s['latency_p99_ms']:.3f} ms, "
         f"{s['reads']} position reads"
         + (f" ({s['reads_left_out']} left out: a reply was due)" if s["reads_left_out"] else "")

@@ -3,6 +3,11 @@
 A cycle's deadline is ``t0 + offset_s[k]`` (never "last send + period"), so lateness does not
 accumulate into drift. Waiting sleeps until `spin_s` before the deadline, then spins on the
 clock for the last fraction (sleep alone wakes up to ~1 ms late).
+
+While spinning, the pacer also watches for stalls: two clock reads in a row, with nothing but the
+loop between them, further apart than `stall_s`. The process was not running then (preempted by
+the OS, or its virtual CPU by the host), so a deadline missed across such a gap is the machine's,
+not the loop's.
 """
 
 from __future__ import annotations
@@ -69,16 +74,30 @@ class ManualClock:
             fn()
 
 
+#: A gap between two consecutive clock reads of the spin loop longer than this is a stall.
+STALL_S = 0.0002
+
+
 class Pacer:
     """Waits for absolute deadlines ``t0 + offset`` on `clock`.
 
-    `spin_s`: how long before a deadline sleeping stops and spinning starts.
+    `spin_s`: how long before a deadline sleeping stops and spinning starts. Stalls seen while
+    spinning are counted (`stall_count`, `stall_total_s`, `stall_max_s`; `last_stall` is the
+    last one's (clock time it began, duration_s)); `woke_from_stall` says whether the last wait
+    crossed its deadline in a stall (the loop ran before the deadline and next ran after it).
     """
 
-    def __init__(self, clock: Clock, spin_s: float = 0.0005) -> None:
+    def __init__(self, clock: Clock, spin_s: float = 0.0005, stall_s: float = STALL_S) -> None:
         self.clock = clock
         self.spin_s = spin_s
+        self.stall_s = stall_s
         self.t0 = clock.now()
+        self.stall_count = 0
+        self.stall_total_s = 0.0
+        self.stall_max_s = 0.0
+        self.last_stall = (0.0, 0.0)
+        self.woke_from_stall = False
+        self.entered_late = False  # the last wait began after its deadline (work overran)
 
     def restart(self, t0: float | None = None) -> None:
         self.t0 = self.clock.now() if t0 is None else t0
@@ -93,14 +112,30 @@ class Pacer:
             idle()
         now = self.clock.now()
         remaining = deadline - now
+        self.entered_late = remaining < 0
         if remaining > self.spin_s:
             self.clock.sleep(remaining - self.spin_s)
             now = self.clock.now()
+        stalled, mark = False, now
         while now < deadline:
             if idle is not None:
                 idle()
+                mark = self.clock.now()  # so that the idle work is not taken for a stall
+            else:
+                mark = now
             now = self.clock.now()
+            gap = now - mark
+            stalled = gap > self.stall_s
+            if stalled:
+                self._stalled(mark, gap)
+        self.woke_from_stall = stalled and mark < deadline
         return now
+
+    def _stalled(self, began: float, duration_s: float) -> None:
+        self.stall_count += 1
+        self.stall_total_s += duration_s
+        self.stall_max_s = max(self.stall_max_s, duration_s)
+        self.last_stall = (began, duration_s)
 
     def due_index(self, offsets_s: np.ndarray, first: int, now: float) -> int:
         """The sample to send at `now`: `first`, or a later one when `now` is already past later

@@ -176,6 +176,12 @@ class StreamStats:
     reads: int = 0
     reads_left_out: int = 0  # pipelined feedback: due while the previous read was still out
     comm_errors: int = 0
+    # stalls: the process did not run (the OS or the host), seen by the pacer while spinning
+    stalls: int = 0
+    stall_max_s: float = 0.0
+    stall_total_s: float = 0.0
+    missed_in_stalls: int = 0  # missed deadlines whose deadline passed during a stall
+    missed_after_work: int = 0  # missed because the cycle before (send, read, log) overran
     lateness_s: list[float] = field(default_factory=list)
     latency_s: list[float] = field(default_factory=list)
     read_s: list[float] = field(default_factory=list)  # duration of each feedback read
@@ -187,6 +193,11 @@ class StreamStats:
     def missed_deadlines(self) -> int:
         """Cycles sent more than half a period late, plus samples skipped."""
         return self.late + self.skipped
+
+    @property
+    def missed_by_stream(self) -> int:
+        """Missed deadlines not explained by a stall of the process."""
+        return self.missed_deadlines - self.missed_in_stalls
 
     def period_error_s(self) -> np.ndarray:
         """|actual - planned| time between consecutive sends, (sent-1,)."""
@@ -207,6 +218,11 @@ class StreamStats:
             "skipped": self.skipped,
             "late": self.late,
             "missed_deadlines": self.missed_deadlines,
+            "missed_in_stalls": self.missed_in_stalls,
+            "missed_after_work": self.missed_after_work,
+            "stalls": self.stalls,
+            "stall_max_ms": 1e3 * self.stall_max_s,
+            "stall_total_ms": 1e3 * self.stall_total_s,
             "reads": self.reads,
             "reads_left_out": self.reads_left_out,
             "comm_errors": self.comm_errors,
@@ -461,16 +477,21 @@ class Streamer:
         pipelined = bool(every) and bool(getattr(self.device, "pipelined_feedback", False))
         idle = self._collect if pipelined else None
         k = 0
+        work_began = self.clock.now()
         while k < n:
+            work_s = self.clock.now() - work_began
             now = self.pacer.wait_until(offsets[k], idle)
+            work_began = now
             due = self.pacer.due_index(offsets, k, now)
-            if due > k:
-                self.stats.skipped += due - k
-                k = due
+            skipped = due - k
+            self.stats.skipped += skipped
+            k = due
             lateness = now - (self.pacer.t0 + offsets[k])
-            if lateness > self.late_tolerance_s:
-                self.stats.late += 1
+            late = bool(lateness > self.late_tolerance_s)
+            self.stats.late += late
             self.stats.lateness_s.append(max(0.0, lateness))
+            if skipped or late:
+                self._missed(skipped, late, work_s)
             previous = self._last
             if self._send(rows[k], int(samples[k]), float(offsets[k])):
                 if samples[k] >= 0:
@@ -488,10 +509,40 @@ class Streamer:
             k += 1
         if pipelined:
             self._drain()
+        self._take_stalls()
         if k < n:
             return  # stopped early
         # keep the timebase continuous: the next segment starts one period after this one
         self.pacer.restart(self.pacer.t0 + float(offsets[-1]) + self.period_s)
+
+    def _missed(self, skipped: int, late: bool, work_s: float) -> None:
+        """Count a missed deadline by its cause, and log the cause when it is known: a stall of
+        the process seen by the pacer, or the cycle before (`work_s`: from its wake-up to the
+        next wait) running past this deadline."""
+        pacer, st = self.pacer, self.stats
+        self._take_stalls()
+        what = "; ".join(
+            part
+            for part in (f"{skipped} sample(s) skipped" if skipped else "", "sent late" * late)
+            if part
+        )
+        if pacer.woke_from_stall:
+            st.missed_in_stalls += skipped + late
+            began, duration_s = pacer.last_stall
+            self._event(
+                f"stall: the process did not run for {1e3 * duration_s:.2f} ms from "
+                f"t={began - self._t_start:.6f} (held up by the OS or the host, not the device); "
+                f"{what}"
+            )
+        elif pacer.entered_late:
+            st.missed_after_work += skipped + late
+            send = f"; its send {1e3 * st.latency_s[-1]:.2f} ms" if st.latency_s else ""
+            self._event(f"slow cycle: the cycle before took {1e3 * work_s:.2f} ms{send}; {what}")
+
+    def _take_stalls(self) -> None:
+        st, pacer = self.stats, self.pacer
+        st.stalls, st.stall_max_s = pacer.stall_count, pacer.stall_max_s
+        st.stall_total_s = pacer.stall_total_s
 
     def _send(self, row: np.ndarray, sample_index: int, planned_s: float) -> bool:
         check_position(row, self.limits)
