@@ -289,6 +289,19 @@ def test_slow_replies_cost_pipelined_reads_not_deadlines(tmp_path) -> None:
     assert np.all(np.diff(meas_sample[on_path]) >= 1)
 
 
+def test_a_reply_arriving_in_parts_across_the_next_goals_is_kept(tmp_path) -> None:
+    # each reply reaches the port in two halves 15 ms apart (a USB-serial adapter's chunks): the
+    # goals sent in between must not flush the first half (the SDK clears input before every
+    # packet it sends), or every pipelined read is lost and the stream faults
+    with start_bus(ids=(1, 2), faults="split=15") as b:
+        streamer, plan = stream_short(b.port, tmp_path / "split.csv")
+        result = streamer.run()
+    stats = result.stats
+    assert result.outcome == "completed" and stats.comm_errors == 0
+    assert stats.reads_left_out > 0 and min(stats.read_s) >= 0.014
+    assert stats.reads >= stats.sent // 3
+
+
 # ----- the command line -------------------------------------------------------------------------
 
 

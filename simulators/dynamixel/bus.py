@@ -189,7 +189,13 @@ class BusCore:
                     self.stats.tx_corrupted += 1
                     packet = packet[:-2] + bytes((packet[-2] ^ 0x5A, packet[-1] ^ 0xA5))
             self.stats.tx_packets += 1
-            out.append((end, packet))
+            split_s = self.faults.split_s
+            if split_s and len(packet) > 1:
+                half = len(packet) // 2
+                out += [(end, packet[:half]), (end + split_s, packet[half:])]
+                cursor = end + split_s
+            else:
+                out.append((end, packet))
         return out
 
     def _status(self, servo: Servo, error: int, params: bytes = b"",
@@ -468,6 +474,7 @@ class _Server:
         self.parser = p.PacketParser()
         self.queue: list[tuple[float, int, bytes]] = []
         self._seq = 0
+        self._last_release_s = 0.0
         self._last_rx_s = 0.0
         self.running = True
 
@@ -499,9 +506,12 @@ class _Server:
         self._last_rx_s = now_s
         for pkt in self.parser.feed(data):
             for release_s, out in self.core.handle(pkt, now_s):
-                if release_s <= time.monotonic():
+                if release_s <= time.monotonic() and not self.queue:
                     self._send(out)
                 else:
+                    # one wire: nothing overtakes bytes still queued (e.g. a split reply's tail)
+                    release_s = max(release_s, self._last_release_s)
+                    self._last_release_s = release_s
                     self._seq += 1
                     heapq.heappush(self.queue, (release_s, self._seq, out))
 

@@ -10,6 +10,8 @@ Grammar: comma-separated ``key=value`` items, keys may repeat where noted, white
                      from it, only a reboot clears it. May repeat.
     vanish=T         at fault time T seconds the pty is closed: the port disappears
     slow=ID:MS       servo ID answers MS milliseconds late (on top of its return delay). May repeat.
+    split=MS         every status packet reaches the port in two parts, the second MS milliseconds
+                     after the first (as a USB-serial adapter hands a reply over in chunks)
     seed=N           seed of the random generator used by drop/crc (default 0: reproducible)
 
 Fault time T counts from the first valid instruction packet the bus receives (so a slow client start
@@ -37,6 +39,7 @@ class FaultSpec:
     vanish_s: float | None = None
     slow_s: dict[int, float] = field(default_factory=dict)
     seed: int = 0
+    split_s: float = 0.0
 
 
 def _probability(key: str, text: str) -> float:
@@ -70,6 +73,7 @@ def parse_faults(spec: str) -> FaultSpec:
     slow_s: dict[int, float] = {}
     vanish_s: float | None = None
     seed = 0
+    split_s = 0.0
     for raw in spec.replace(" ", "").split(","):
         if not raw:
             continue
@@ -96,14 +100,18 @@ def parse_faults(spec: str) -> FaultSpec:
                 if delay_ms < 0:
                     raise FaultSpecError(f"slow={value}: delay is negative")
                 slow_s[_servo_id(key, sid)] = delay_ms / 1000.0
+            elif key == "split":
+                split_s = float(value) / 1000.0
+                if split_s < 0:
+                    raise FaultSpecError(f"split={value}: delay is negative")
             elif key == "seed":
                 seed = int(value)
             else:
                 raise FaultSpecError(
-                    f"unknown fault {key!r}; known: drop, crc, overload, vanish, slow, seed"
+                    f"unknown fault {key!r}; known: drop, crc, overload, vanish, slow, split, seed"
                 )
         except FaultSpecError:
             raise
         except ValueError as exc:
             raise FaultSpecError(f"fault item {raw!r}: {exc}") from exc
-    return FaultSpec(drop_p, crc_p, overload, vanish_s, slow_s, seed)
+    return FaultSpec(drop_p, crc_p, overload, vanish_s, slow_s, seed, split_s)
