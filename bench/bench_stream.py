@@ -5,6 +5,12 @@ read (a bus round trip through the pty and the simulator), how late the pacer wo
 of this process (the streamer; the simulator runs in its own process). Not part of the tests.
 
     python bench/bench_stream.py [--seconds 30] [--rates 500,1000] [--feedback-every 1,10,0]
+        [--repeat N] [--log-dir DIR | none] [--spin-ms MS]
+
+Each rate starts with a `bare` row: the same pacer on the same deadlines with nothing to send
+and no simulator running, what this machine gives any loop. Missed deadlines by cause:
+"stalled", passed while the process was not running (seen by the pacer's spin); "slow", the
+cycle before (send, read, log) ran past the deadline; the rest woke late otherwise.
 """
 
 from __future__ import annotations
@@ -12,14 +18,18 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import resource
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from motionpath.curves import build_curves
 from motionpath.devices.devicefile import parse_device_file
 from motionpath.devices.dynamixel import DynamixelDevice
-from motionpath.devices.streamer import Streamer, plan_stream
+from motionpath.devices.log import StreamLog
+from motionpath.devices.pacing import MonotonicClock, Pacer
+from motionpath.devices.streamer import DEFAULT_SPIN_S, Streamer, gc_paused, plan_stream
 from motionpath.errors import DeviceError
 from motionpath.pathfile import parse_path
 from simulators.dynamixel import start_bus
@@ -60,13 +70,19 @@ def device_text(feedback_every: int, spin_ms: float | None = None) -> str:
     )
 
 
-def run(rate_hz: float, seconds: float, feedback_every: int, spin_ms: float | None) -> dict:
+def run(
+    rate_hz: float, seconds: float, feedback_every: int, spin_ms: float | None, log_dir: str | None
+) -> dict:
     path = parse_path(path_text(seconds), "bench.yaml")
     with start_bus(ids=IDS) as bus:
         cfg = parse_device_file(device_text(feedback_every, spin_ms), "bench-device.yaml")
         cfg = dataclasses.replace(cfg, port=bus.port)
         plan = plan_stream(path, build_curves(path), cfg, rate_hz)
-        streamer = Streamer(DynamixelDevice(cfg), cfg, plan)
+        log = None
+        if log_dir is not None:
+            log_path = Path(log_dir) / f"bench-{rate_hz:g}-{feedback_every}.csv"
+            log = StreamLog(log_path, plan.channels, plan.units, rate_hz, device="bench")
+        streamer = Streamer(DynamixelDevice(cfg), cfg, plan, log=log)
         cpu0 = resource.getrusage(resource.RUSAGE_SELF)
         wall0 = time.perf_counter()
         result = streamer.run()
@@ -79,22 +95,73 @@ def run(rate_hz: float, seconds: float, feedback_every: int, spin_ms: float | No
     return s
 
 
+def bare_loop(rate_hz: float, seconds: float, spin_ms: float | None) -> dict:
+    """The machine's floor: the same pacer on the same deadlines with nothing to do, no simulator.
+    What it misses, any loop on this machine misses."""
+    spin_s = DEFAULT_SPIN_S if spin_ms is None else 1e-3 * spin_ms
+    pacer = Pacer(MonotonicClock(), spin_s)
+    offsets = np.arange(int(seconds * rate_hz) + 1) / rate_hz
+    late = skipped = 0
+    lateness = []
+    with gc_paused():
+        pacer.restart()
+        k = 0
+        while k < offsets.size:
+            now = pacer.wait_until(float(offsets[k]))
+            due = pacer.due_index(offsets, k, now)
+            skipped += due - k
+            k = due
+            lateness.append(now - pacer.t0 - offsets[k])
+            late += lateness[-1] > 0.5 / rate_hz
+            k += 1
+    return {
+        "missed": late + skipped,
+        "skipped": skipped,
+        "wake_p99_ms": 1e3 * float(np.percentile(lateness, 99)),
+        "stalls": pacer.stall_count,
+        "stall_max_ms": 1e3 * pacer.stall_max_s,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--rates", default="500,1000")
     ap.add_argument("--feedback-every", default="1", help="comma list, e.g. 1,10,0 (0: no reads)")
+    ap.add_argument("--repeat", type=int, default=1, help="run each rate's set this many times")
     ap.add_argument("--spin-ms", type=float, default=None, help="pacer spin (default: streamer's)")
+    ap.add_argument(
+        "--log-dir",
+        default=None,
+        help="write each stream's log here, as `motionpath stream --log` does "
+        "(default: a temporary directory beside this file; 'none': no log)",
+    )
     args = ap.parse_args()
+    tmp = None
+    if args.log_dir is None:
+        tmp = tempfile.TemporaryDirectory(dir=Path(__file__).parent, prefix=".bench-logs-")
+        args.log_dir = tmp.name
+    elif args.log_dir == "none":
+        args.log_dir = None
     print(
         f"{'rate':>5} {'fb':>3} {'sent':>6} {'missed':>6} {'skip':>5} {'per p50':>8} "
         f"{'per p99':>8} {'per max':>8} {'send p99':>8} {'read p50':>8} {'read p99':>8} "
-        f"{'read max':>8} {'wake p99':>8} {'cpu %':>6}  (ms; 6 servos; fb: read every Nth)"
+        f"{'read max':>8} {'wake p99':>8} {'cpu %':>6} {'stalled':>7} {'slow':>5} "
+        f"{'stalls':>6} {'stall max':>9}  (ms; 6 servos; fb: read every Nth; missed in a stall "
+        "/ after a slow cycle)"
     )
-    for rate in (float(r) for r in args.rates.split(",")):
+    rates = [float(r) for r in args.rates.split(",")]
+    for rate in (r for r in rates for _ in range(args.repeat)):
+        b = bare_loop(rate, args.seconds, args.spin_ms)
+        print(
+            f"{rate:5.0f} {'-':>3} {'bare':>6} {b['missed']:6d} {b['skipped']:5d} "
+            f"{'':62} {b['wake_p99_ms']:8.3f} {'':6} {'':7} {'':5} {b['stalls']:6d} "
+            f"{b['stall_max_ms']:9.2f}  the pacer alone, nothing sent",
+            flush=True,
+        )
         for every in (int(f) for f in args.feedback_every.split(",")):
             try:
-                s = run(rate, args.seconds, every, args.spin_ms)
+                s = run(rate, args.seconds, every, args.spin_ms, args.log_dir)
             except DeviceError as exc:
                 print(f"{rate:5.0f} {every:3d} stopped by a fault: {exc}")
                 continue
@@ -103,8 +170,11 @@ def main() -> None:
                 f"{s['skipped']:5d} {s['period_error_p50_ms']:8.3f} "
                 f"{s['period_error_p99_ms']:8.3f} {s['period_error_max_ms']:8.3f} "
                 f"{s['latency_p99_ms']:8.3f} {s['read_p50_ms']:8.3f} {s['read_p99_ms']:8.3f} "
-                f"{s['read_max_ms']:8.3f} {s['lateness_p99_ms']:8.3f} {s['cpu_percent']:6.1f}"
-                f"  {s['outcome']}"
+                f"{s['read_max_ms']:8.3f} {s['lateness_p99_ms']:8.3f} {s['cpu_percent']:6.1f} "
+                f"{s['missed_in_stalls']:7d} {s['missed_after_work']:5d} {s['stalls']:6d} "
+                f"{s['stall_max_ms']:9.2f} {s['comm_errors']:3d} errors"
+                f"  {s['outcome']}",
+                flush=True,
             )
 
 
