@@ -53,11 +53,22 @@ def parse_hi(line: str) -> tuple[int, int, tuple[int, ...]]:
     return int(m.group(1)), int(m.group(2)), version
 
 
+#: The device file's `settings:` keys this driver takes (any other is refused).
+SETTINGS = (
+    "baud",
+    "pulse_rate",
+    "handshake_timeout_s",
+    "stall_timeout_s",
+    "move_timeout_s",
+    "reply_timeout_s",
+)
+
 class DfmocoDevice:
     """See the module docstring. `version` is the firmware version tuple after `open`."""
 
     def __init__(self, config: DeviceConfig) -> None:
         self.config = config
+        config.check_settings(SETTINGS)
         s = config.settings
         self.baud = int(s.get("baud", 57600))
         self.handshake_timeout_s = float(s.get("handshake_timeout_s", 5.0))

@@ -119,11 +119,20 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+#: The device file's `settings:` keys this driver takes (any other is refused).
+SETTINGS = (
+    "allow_remote",
+    "camera_id",
+    "rate_hz",
+    "fixed",
+)
+
 class FreedDevice:
     """See the module docstring. `packets_sent` counts datagrams."""
 
     def __init__(self, config: DeviceConfig) -> None:
         self.config = config
+        config.check_settings(SETTINGS)
         s = config.settings
         self.host, self.port = parse_target(config.port)
         self.allow_remote = bool(s.get("allow_remote", False))

@@ -85,11 +85,26 @@ def parse_status(line: str) -> tuple[str, dict[str, list[float]]]:
     return fields[0], values
 
 
+#: The device file's `settings:` keys this driver takes (any other is refused).
+SETTINGS = (
+    "baud",
+    "mode",
+    "axis_units",
+    "status_rate_hz",
+    "controller_settings",
+    "unlock",
+    "open_timeout_s",
+    "ack_timeout_s",
+    "drain_timeout_s",
+    "max_lead_s",
+)
+
 class GrblDevice:
     """See the module docstring."""
 
     def __init__(self, config: DeviceConfig) -> None:
         self.config = config
+        config.check_settings(SETTINGS)
         s = config.settings
         self.baud = int(s.get("baud", 115200))
         self.mode = s.get("mode", "g1")

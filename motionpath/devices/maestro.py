@@ -81,11 +81,23 @@ def describe_errors(bits: int) -> str:
     return ", ".join(names) or f"error bits 0x{bits:04X}"
 
 
+#: The device file's `settings:` keys this driver takes (any other is refused).
+SETTINGS = (
+    "baud",
+    "device_number",
+    "speed",
+    "acceleration",
+    "pulse_range_us",
+    "reply_timeout_s",
+    "start",
+)
+
 class MaestroDevice:
     """See the module docstring."""
 
     def __init__(self, config: DeviceConfig) -> None:
         self.config = config
+        config.check_settings(SETTINGS)
         s = config.settings
         self.baud = int(s.get("baud", 115200))
         self.device_number = s.get("device_number")
