@@ -18,10 +18,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "geometric class. For every limit in the file: the worst value and when. "
         "Peaks are exact on the curve, not only at samples; an acceleration jump "
         "counts as jerk |jump| * rate. Exit 0 within limits, 1 when a limit is "
-        "exceeded, 2 on invalid input.",
+        "exceeded, 2 on invalid input. A device file (one with `driver:`) is validated "
+        "as `stream` would, its settings and axis map by the driver, without opening it.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  motionpath check configs/robot-joints.yaml\n"
-        "  motionpath check configs/slider-pan-tilt.yaml --json | jq .ok",
+        "  motionpath check configs/slider-pan-tilt.yaml --json | jq .ok\n"
+        "  motionpath check configs/devices/sim-pan-tilt.yaml",
     )
     add_path_argument(p)
     add_rate_argument(p)
@@ -32,10 +34,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from cli.commands._common import load
+    from cli.commands.check_device import check_device_file, is_device_file
     from motionpath.continuity import analyze_channels, analyze_groups
     from motionpath.limits import check_limits
     from motionpath.timing import timed_curve
+    from motionpath.yamlsource import read_yaml_file
 
+    if is_device_file(read_yaml_file(args.file)):
+        return check_device_file(args.file, args.json)
     path, curves = load(args)
     rate = rate_of(args, path)
     knots = analyze_channels(curves)

@@ -1,0 +1,66 @@
+"""`motionpath check DEVICE.yaml`: a device file validated as `stream` would, without opening it."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from motionpath.errors import DeviceError, InputError
+
+
+def is_device_file(root: Any) -> bool:
+    """A YAML mapping with a `driver` and no `keyframes` is a device file."""
+    return isinstance(root, dict) and "driver" in root and "keyframes" not in root
+
+
+def check_device_file(file: str, as_json: bool) -> int:
+    """Validate the file and let its driver check its settings and axis map (nothing is opened,
+    no port touched); print what it says. Exit 0; errors raise InputError (exit 2)."""
+    from motionpath.devices.devicefile import load_device_file
+    from motionpath.devices.registry import create_device
+
+    config = load_device_file(file)
+    try:
+        create_device(config)
+    except DeviceError as exc:  # a driver refusing its configuration: the file is wrong
+        raise InputError(f"{file}: {exc}") from None
+    axes = [
+        {
+            "channel": a.channel,
+            "axis": a.axis,
+            "unit": a.unit,
+            "limits": {
+                k: list(v) if isinstance(v, tuple) else v
+                for k, v in a.limits.by_kind().items()
+                if v is not None
+            },
+        }
+        for a in config.axes
+    ]
+    if as_json:
+        doc = {
+            "ok": True,
+            "file": file,
+            "kind": "device",
+            "name": config.name,
+            "driver": config.driver,
+            "port": config.port,
+            "rate_hz": config.rate_hz,
+            "settings": config.settings,
+            "axes": axes,
+        }
+        print(json.dumps(doc, indent=2, default=str))
+        return 0
+    rate = f"{config.rate_hz:g} Hz" if config.rate_hz else "the driver's default rate"
+    every = config.feedback_every
+    feedback = f"feedback every {every} cycle(s)" if every else "no feedback"
+    lines = [
+        f"{file}: device file OK: {config.name or '(unnamed)'}, driver {config.driver} on "
+        f"{config.port or '(no port)'}, {rate}, {feedback}, "
+        f"on fault {config.on_fault.value}, on end {config.on_end.value}",
+    ]
+    for a in axes:
+        lim = ", ".join(f"{k} {v}" for k, v in a["limits"].items()) or "no limits of its own"
+        lines.append(f"  {a['channel']} -> axis {a['axis']} ({a['unit']}): {lim}")
+    print("\n".join(lines))
+    return 0
