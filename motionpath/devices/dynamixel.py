@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import select
 import termios
 from collections.abc import Iterator
 from typing import Any
@@ -263,13 +264,22 @@ class DynamixelDevice:
             return None
         port = self._port
         with self._io("fast sync read"):
-            if port.getBytesAvailable() < self._fast_reply_bytes and not port.isPacketTimeout():
+            if not port.isPacketTimeout() and (
+                not self._readable() or port.getBytesAvailable() < self._fast_reply_bytes
+            ):
                 return None
             self._pending = False
             raw, result, _ = self._ph.fastSyncReadRx(
                 port, self._sdk.BROADCAST_ID, FAST_BLOCK * len(self.ids)
             )
         return self._positions(self._fast_blocks(raw, result))
+
+    def _readable(self) -> bool:
+        """Whether any input is waiting, by select(), before the byte count is asked for: Linux
+        answers FIONREAD under the tty's termios lock taken for writing, the lock the kernel's
+        delivery of incoming bytes takes too. Asked in the pacer's spin (hundreds of thousands
+        of times a second) it went with goal writes of up to 10 ms (bench/RESULTS.md)."""
+        return bool(select.select((self._port.ser,), (), (), 0)[0])
 
     @property
     def _fast_reply_bytes(self) -> int:
