@@ -345,12 +345,17 @@ def test_sync_write_and_sync_read_of_velocity_and_position(make_bus, make_client
     vel = {i: signed32(reader.getData(i, ADDR_VELOCITY, 4)) for i in ids}
     assert vel[1] < 0 and vel[2] > 0 and vel[3] > 0
 
-    def arrived() -> bool:
+    def at_rest_on_target() -> bool:
+        # the position reads as the target once within half a tick, a moment before the
+        # velocity reaches 0: wait for both
         assert reader.txRxPacket() == sdk.COMM_SUCCESS
-        return all(signed32(reader.getData(i, ADDR_POSITION, 4)) == targets[i] for i in ids)
+        return all(
+            signed32(reader.getData(i, ADDR_POSITION, 4)) == targets[i]
+            and reader.getData(i, ADDR_VELOCITY, 4) == 0
+            for i in ids
+        )
 
-    assert wait_for(arrived, 3.0)
-    assert all(reader.getData(i, ADDR_VELOCITY, 4) == 0 for i in ids)
+    assert wait_for(at_rest_on_target, 3.0)
     snap = bus.snapshot()
     assert {i: snap[i]["present_position"] for i in ids} == targets
 
