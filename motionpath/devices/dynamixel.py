@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import contextlib
 import math
-import select
 import termios
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -87,6 +87,11 @@ SETTINGS = (
     "watchdog_ms",
     "fast_sync_read",
 )
+#: A pipelined read's reply is looked for at most this often. Linux answers the byte count
+#: (FIONREAD) under the tty's termios lock taken for writing, which its delivery of incoming
+#: bytes also takes; asked on every turn of the pacer's spin it cost missed deadlines, and
+#: select() is worse: it waits for that delivery (bench/RESULTS.md).
+POLL_INTERVAL_S = 50e-6
 SETUP_ATTEMPTS = 5  # setup transactions are retried this often on a lost or corrupt reply
 SDK_HINT = "the dynamixel driver needs the dynamixel-sdk package: pip install dynamixel-sdk"
 
@@ -160,6 +165,7 @@ class DynamixelDevice:
         self._sdk: Any = None
         self._stale = False
         self._pending = False  # a fast sync read sent whose reply `poll_positions` collects
+        self._next_poll_s = 0.0  # poll_positions asks the byte count no sooner than this
         self._port: Any = None
         self._ph: Any = None
         self._writer: Any = None
@@ -264,22 +270,18 @@ class DynamixelDevice:
             return None
         port = self._port
         with self._io("fast sync read"):
-            if not port.isPacketTimeout() and (
-                not self._readable() or port.getBytesAvailable() < self._fast_reply_bytes
-            ):
-                return None
+            if not port.isPacketTimeout():
+                now_s = time.perf_counter()
+                if now_s < self._next_poll_s:
+                    return None
+                self._next_poll_s = now_s + POLL_INTERVAL_S
+                if port.getBytesAvailable() < self._fast_reply_bytes:
+                    return None
             self._pending = False
             raw, result, _ = self._ph.fastSyncReadRx(
                 port, self._sdk.BROADCAST_ID, FAST_BLOCK * len(self.ids)
             )
         return self._positions(self._fast_blocks(raw, result))
-
-    def _readable(self) -> bool:
-        """Whether any input is waiting, by select(), before the byte count is asked for: Linux
-        answers FIONREAD under the tty's termios lock taken for writing, the lock the kernel's
-        delivery of incoming bytes takes too. Asked in the pacer's spin (hundreds of thousands
-        of times a second) it went with goal writes of up to 10 ms (bench/RESULTS.md)."""
-        return bool(select.select((self._port.ser,), (), (), 0)[0])
 
     @property
     def _fast_reply_bytes(self) -> int:
