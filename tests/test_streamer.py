@@ -172,6 +172,7 @@ def test_pacer_tells_a_stall_of_the_process_from_its_own_idle_work() -> None:
     woke = pacer.wait_until(0.020, idle)
     assert woke - (pacer.t0 + 0.020) > 0.002
     assert not pacer.woke_from_stall and pacer.stall_count == 1
+    assert pacer.longest_idle_s == pytest.approx(0.003, abs=1e-5) and pacer.overslept_s < 1e-5
     # a stall that ends before the deadline is counted but makes nothing late
     clock.call_at(pacer.t0 + 0.0285, lambda: clock.advance(0.0005))
     woke = pacer.wait_until(0.030)
@@ -251,6 +252,31 @@ def test_missed_deadlines_are_told_apart_by_cause_and_logged() -> None:
     assert "did not run for 35.00 ms" in events[0] and "3 sample(s) skipped" in events[0]
     slow = [line for line in out.getvalue().splitlines() if "slow cycle:" in line]
     assert len(slow) == 1 and "its send 16.00 ms; sent late" in slow[0]
+
+
+class OversleepingClock(ManualClock):
+    """A fake clock whose sleep number `late_sleep` returns `extra_s` late."""
+
+    def __init__(self, late_sleep: int, extra_s: float) -> None:
+        super().__init__()
+        self.late_sleep, self.extra_s = late_sleep, extra_s
+
+    def sleep(self, duration_s: float) -> None:
+        extra = self.extra_s if self.sleeps == self.late_sleep else 0.0
+        super().sleep(duration_s + extra)
+
+
+def test_a_sleep_that_returns_late_is_logged_as_a_late_wake() -> None:
+    _, config, plan = make()
+    clock = OversleepingClock(late_sleep=50, extra_s=0.009)  # 9 ms late: past the 2 ms spin
+    out = io.StringIO()
+    log = StreamLog(out, plan.channels, plan.units, plan.rate_hz)
+    result = Streamer(LoopbackDevice(config), config, plan, clock=clock, log=log).run()
+    st_ = result.stats
+    assert st_.missed_deadlines == 1 and st_.late == 1
+    assert st_.missed_in_stalls == 0 and st_.missed_after_work == 0 and st_.stalls == 0
+    events = [line for line in out.getvalue().splitlines() if "late wake:" in line]
+    assert len(events) == 1 and "returned 9.00 ms late" in events[0]
 
 
 def test_jitter_does_not_accumulate_into_drift() -> None:

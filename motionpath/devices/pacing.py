@@ -98,6 +98,8 @@ class Pacer:
         self.last_stall = (0.0, 0.0)
         self.woke_from_stall = False
         self.entered_late = False  # the last wait began after its deadline (work overran)
+        self.overslept_s = 0.0  # how much later than asked its sleep returned
+        self.longest_idle_s = 0.0  # its longest single call of the idle work
 
     def restart(self, t0: float | None = None) -> None:
         self.t0 = self.clock.now() if t0 is None else t0
@@ -113,14 +115,19 @@ class Pacer:
         now = self.clock.now()
         remaining = deadline - now
         self.entered_late = remaining < 0
+        self.overslept_s = 0.0
+        self.longest_idle_s = 0.0
         if remaining > self.spin_s:
             self.clock.sleep(remaining - self.spin_s)
-            now = self.clock.now()
+            woke = self.clock.now()
+            self.overslept_s = max(0.0, woke - (deadline - self.spin_s))
+            now = woke
         stalled, mark = False, now
         while now < deadline:
             if idle is not None:
                 idle()
                 mark = self.clock.now()  # so that the idle work is not taken for a stall
+                self.longest_idle_s = max(self.longest_idle_s, mark - now)
             else:
                 mark = now
             now = self.clock.now()

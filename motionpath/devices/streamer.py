@@ -516,9 +516,9 @@ class Streamer:
         self.pacer.restart(self.pacer.t0 + float(offsets[-1]) + self.period_s)
 
     def _missed(self, skipped: int, late: bool, work_s: float) -> None:
-        """Count a missed deadline by its cause, and log the cause when it is known: a stall of
-        the process seen by the pacer, or the cycle before (`work_s`: from its wake-up to the
-        next wait) running past this deadline."""
+        """Count a missed deadline by its cause and log it: a stall of the process seen by the
+        pacer, the cycle before (`work_s`: from its wake-up to the next wait) running past this
+        deadline, else a late wake (slow idle work, or a sleep that returned late)."""
         pacer, st = self.pacer, self.stats
         self._take_stalls()
         what = "; ".join(
@@ -538,6 +538,15 @@ class Streamer:
             st.missed_after_work += skipped + late
             send = f"; its send {1e3 * st.latency_s[-1]:.2f} ms" if st.latency_s else ""
             self._event(f"slow cycle: the cycle before took {1e3 * work_s:.2f} ms{send}; {what}")
+        elif pacer.longest_idle_s > pacer.overslept_s:
+            self._event(
+                f"late wake: collecting a reply took {1e3 * pacer.longest_idle_s:.2f} ms; {what}"
+            )
+        else:
+            self._event(
+                f"late wake: the sleep before the spin returned {1e3 * pacer.overslept_s:.2f} ms "
+                f"late (the OS's timer; a longer spin_ms spins instead); {what}"
+            )
 
     def _take_stalls(self) -> None:
         st, pacer = self.stats, self.pacer
@@ -623,7 +632,7 @@ class Streamer:
         """Log a measurement; trip when an axis is further than its threshold from the sample
         commanded one cycle before the read (the device has had a period to get there)."""
         self.stats.read_s.append(self.clock.now() - t_read)
-        self._streak = 0
+        failed_before, self._streak = self._streak, 0
         self.stats.reads += 1
         self._log_meas(meas, sample_index)
         if previous is None:
@@ -635,10 +644,11 @@ class Streamer:
         if over.size:
             c = int(over[0])
             lim = self.limits[c]
+            after = f"; this read came after {failed_before} failed ones" if failed_before else ""
             raise DeviceError(
                 f"following error on {lim.channel}: measured {meas[c]:g} {lim.unit}, commanded "
                 f"{previous[1][c]:g} {lim.unit} (error {err[c]:g} > {self._following[c]:g}); the "
-                "axis is not following (blocked, overloaded or without torque)"
+                f"axis is not following (blocked, overloaded or without torque){after}"
             )
 
     def _read_retrying(self) -> np.ndarray:
