@@ -325,7 +325,8 @@ def test_cli_stream_end_to_end_starts_the_simulator(tmp_path) -> None:
         "--log",
         str(out),
     )
-    assert proc.returncode == 0, proc.stderr
+    events = [line for line in out.read_text().splitlines() if line.startswith("#")]
+    assert proc.returncode == 0, proc.stderr + "\n".join(events[-30:])  # the log says why
     assert "completed" in proc.stderr and "started simulator dynamixel" in proc.stderr
     data = read_log(out)
     assert data.end == "completed" and data.channels == ("pan", "tilt")
