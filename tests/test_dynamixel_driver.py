@@ -211,7 +211,8 @@ def _fault_run(tmp_path, faults: str, ids=(1, 2), **changes):
 
 
 def test_fault_drop_trips_after_too_many_lost_replies(tmp_path) -> None:
-    err, snap, data = _fault_run(tmp_path, "drop=0.4,seed=1")
+    # after each loss the reads pause LATE_REPLY_S, so fewer reads are tried: 2 in a row here
+    err, snap, data = _fault_run(tmp_path, "drop=0.4,seed=1", max_comm_errors=2)
     assert "failed in a row" in str(err) and isinstance(err.__cause__, TimeoutError)
     assert all(s["torque_enable"] == 0 for s in snap.values())  # on_fault: torque_off
     assert any("communication error" in e for e in data.events)
@@ -287,6 +288,30 @@ def test_slow_replies_cost_pipelined_reads_not_deadlines(tmp_path) -> None:
     assert on_path.sum() >= stats.sent // 3  # about one read per 2 cycles (15 ms / 10 ms)
     # each measurement is logged with the sample it was requested after
     assert np.all(np.diff(meas_sample[on_path]) >= 1)
+
+
+def test_a_reply_after_its_timeout_is_never_taken_for_a_later_read(tmp_path) -> None:
+    # every reply comes 50 ms late, after the SDK's ~34 ms packet timeout: none of them may be
+    # taken as the reply to the next read (it would be a stale measurement, compared with the
+    # wrong command); the reads fail, and the stream faults after max_comm_errors
+    with start_bus(ids=(1, 2), faults="slow=1:50") as b:
+        streamer, _ = stream_short(b.port, tmp_path / "late.csv")
+        with pytest.raises(DeviceError, match="no reply"):
+            streamer.run()
+    assert streamer.stats.reads == 0
+    assert read_log(tmp_path / "late.csv").end.startswith("fault:")
+
+
+def test_after_a_lost_reply_reads_pause_then_resume(tmp_path) -> None:
+    # rare lost replies are tolerated: after each, reads pause for LATE_REPLY_S (left out, not
+    # failed) and then go on; no streak of failures builds up
+    with start_bus(ids=(1, 2), faults="drop=0.03,seed=5") as b:
+        streamer, plan = stream_short(b.port, tmp_path / "drop.csv")
+        result = streamer.run()
+    stats = result.stats
+    assert result.outcome == "completed" and 0 < stats.comm_errors
+    assert stats.reads_left_out >= stats.comm_errors  # each loss pauses the reads
+    assert stats.reads > stats.sent // 3
 
 
 def test_a_reply_arriving_in_parts_across_the_next_goals_is_kept(tmp_path) -> None:

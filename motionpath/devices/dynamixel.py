@@ -92,6 +92,9 @@ SETTINGS = (
 #: bytes also takes; asked on every turn of the pacer's spin it cost missed deadlines, and
 #: select() is worse: it waits for that delivery (bench/RESULTS.md).
 POLL_INTERVAL_S = 50e-6
+#: A reply that missed its timeout may still come this much later (held up by the OS or a USB
+#: adapter). Until then no read is started: its reply would be taken for the new read's.
+LATE_REPLY_S = 0.1
 SETUP_ATTEMPTS = 5  # setup transactions are retried this often on a lost or corrupt reply
 SDK_HINT = "the dynamixel driver needs the dynamixel-sdk package: pip install dynamixel-sdk"
 
@@ -166,6 +169,7 @@ class DynamixelDevice:
         self._stale = False
         self._pending = False  # a fast sync read sent whose reply `poll_positions` collects
         self._next_poll_s = 0.0  # poll_positions asks the byte count no sooner than this
+        self._quiet_until = 0.0  # perf_counter time: a late reply may come until then
         self._port: Any = None
         self._ph: Any = None
         self._writer: Any = None
@@ -241,8 +245,22 @@ class DynamixelDevice:
     def read_positions(self) -> np.ndarray:
         """Present positions (axes,) in path units; velocities go to `last_velocities`."""
         if self._pending:  # a pipelined read nobody collected: drop its reply, read afresh
-            self._pending, self._stale = False, True
-        return self._positions(self._read_fast() if self.fast_sync_read else self._read_each())
+            self._pending = False
+            self._expect_late_reply()
+        wait_s = self._quiet_until - time.perf_counter()
+        if wait_s > 0:
+            time.sleep(wait_s)
+        try:
+            return self._positions(self._read_fast() if self.fast_sync_read else self._read_each())
+        except TransientDeviceError:
+            self._expect_late_reply()
+            raise
+
+    def _expect_late_reply(self) -> None:
+        """A read failed or was dropped: its reply may still come within LATE_REPLY_S. Drop
+        whatever input there is once that has passed, before the next read."""
+        self._stale = True
+        self._quiet_until = time.perf_counter() + LATE_REPLY_S
 
     # ----- pipelined feedback (streamer hooks) --------------------------------------------------
 
@@ -253,14 +271,18 @@ class DynamixelDevice:
         never delays the next goals (`request_positions`, `poll_positions`)."""
         return self.fast_sync_read
 
-    def request_positions(self) -> None:
-        """Send the fast sync read instruction; `poll_positions` collects the reply."""
+    def request_positions(self) -> bool:
+        """Send the fast sync read instruction; `poll_positions` collects the reply. False (and
+        nothing sent) while the reply of a failed read may still come (LATE_REPLY_S)."""
+        if time.perf_counter() < self._quiet_until:
+            return False
         with self._io("fast sync read"):
             result = self._reader.fastSyncReadTxPacket()
             if result != self._sdk.COMM_SUCCESS:
                 raise DeviceError(f"fast sync read failed: {self._ph.getTxRxResult(result)}")
         self._port.is_using = False  # the SDK's busy flag: goals may go out meanwhile
         self._pending = True
+        return True
 
     def poll_positions(self) -> np.ndarray | None:
         """Positions (axes,) once the reply to `request_positions` is all here, else None. A reply
@@ -281,7 +303,11 @@ class DynamixelDevice:
             raw, result, _ = self._ph.fastSyncReadRx(
                 port, self._sdk.BROADCAST_ID, FAST_BLOCK * len(self.ids)
             )
-        return self._positions(self._fast_blocks(raw, result))
+        try:
+            return self._positions(self._fast_blocks(raw, result))
+        except TransientDeviceError:
+            self._expect_late_reply()
+            raise
 
     @property
     def _fast_reply_bytes(self) -> int:
@@ -324,19 +350,19 @@ class DynamixelDevice:
     def _io(self, what: str) -> Iterator[None]:
         """Turn the port going away (pyserial / termios errors) into a DeviceError."""
         try:
-            if self._stale and self._port is not None:
-                self._port.clearPort()  # drop late replies to an earlier, timed-out request
+            if self._stale and self._port is not None and time.perf_counter() >= self._quiet_until:
+                self._port.clearPort()  # drop late replies to an earlier, failed request
                 self._stale = False
             yield
         except TransientDeviceError:
-            self._stale = True
+            self._expect_late_reply()
             raise
         except (OSError, termios.error) as exc:
             raise DeviceError(
                 f"{self.port_name}: port gone or unusable while {what}: {exc}"
             ) from exc
         except (IndexError, ValueError) as exc:  # the SDK indexes into a short, mismatched reply
-            self._stale = True
+            self._expect_late_reply()
             raise TransientDeviceError(f"malformed reply while {what}: {exc!r}") from exc
 
     def _ping_all(self) -> None:

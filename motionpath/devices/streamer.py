@@ -22,7 +22,9 @@ stopping trajectory); `finish()` (after the whole path: lets the machine reach t
 e.g. a servo loop that trails by its lookahead, before the end stop); `pipelined_feedback`
 (True: reads are `request_positions()` right after a send and `poll_positions()` -> positions or
 None, called while the pacer waits, so a slow reply never delays the next sample; one read is out
-at a time and reads due meanwhile are left out, counted in `reads_left_out`).
+at a time and reads due meanwhile are left out, counted in `reads_left_out`, as are reads the
+device holds back: `request_positions()` returning False, e.g. while a failed read's reply may
+still come and would be taken for the new one's).
 """
 
 from __future__ import annotations
@@ -591,9 +593,12 @@ class Streamer:
             return
         t_read = self.clock.now()
         try:
-            self.device.request_positions()
+            sent = self.device.request_positions()
         except TransientDeviceError as exc:
             self._transient(exc)
+            return
+        if sent is False:  # the device holds reads back (a late reply may still come)
+            self.stats.reads_left_out += 1
             return
         self._awaiting = (previous, sample_index, t_read)
 
