@@ -226,7 +226,7 @@ def _stream(args, config, plan, clock, label: str, stack: contextlib.ExitStack) 
             else ""
         )
         + (
-            f"; {s['missed_after_work']} after a slow cycle (see the log's events)"
+            f"; {s['missed_after_work']} after a slow cycle, see the log"
             if s["missed_after_work"]
             else ""
         )
