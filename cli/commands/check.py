@@ -40,8 +40,9 @@ def run(args: argparse.Namespace) -> int:
     from motionpath.timing import timed_curve
     from motionpath.yamlsource import read_yaml_file
 
-    if is_device_file(read_yaml_file(args.file)):
-        return check_device_file(args.file, args.json)
+    root = read_yaml_file(args.file)
+    if is_device_file(root):
+        return check_device_file(args.file, root, args.json)
     path, curves = load(args)
     rate = rate_of(args, path)
     knots = analyze_channels(curves)

@@ -13,13 +13,14 @@ def is_device_file(root: Any) -> bool:
     return isinstance(root, dict) and "driver" in root and "keyframes" not in root
 
 
-def check_device_file(file: str, as_json: bool) -> int:
-    """Validate the file and let its driver check its settings and axis map (nothing is opened,
-    no port touched); print what it says. Exit 0; errors raise InputError (exit 2)."""
-    from motionpath.devices.devicefile import load_device_file
+def check_device_file(file: str, root: Any, as_json: bool) -> int:
+    """Validate the file (`root`: its parsed YAML) and let its driver check its settings and
+    axis map (nothing is opened, no port touched); print what it says. Exit 0; errors raise
+    InputError (exit 2)."""
+    from motionpath.devices.devicefile import device_from_data
     from motionpath.devices.registry import create_device
 
-    config = load_device_file(file)
+    config = device_from_data(root, file)
     try:
         create_device(config)
     except DeviceError as exc:  # a driver refusing its configuration: the file is wrong
