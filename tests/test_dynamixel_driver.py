@@ -27,6 +27,7 @@ from motionpath.devices.streamer import Streamer, plan_stream
 from motionpath.errors import DeviceError
 from motionpath.pathfile import parse_path
 from simulators.dynamixel import start_bus
+from simulators.dynamixel.servo import WATCHDOG_TRIPPED
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -312,6 +313,19 @@ def test_after_a_lost_reply_reads_pause_then_resume(tmp_path) -> None:
     assert result.outcome == "completed" and 0 < stats.comm_errors
     assert stats.reads_left_out >= stats.comm_errors  # each loss pauses the reads
     assert stats.reads > stats.sent // 3
+
+
+def test_blocking_reads_after_a_lost_reply_keep_the_bus_watchdog_fed(tmp_path) -> None:
+    # blocking sync reads with the 100 ms bus watchdog: waiting for a lost reply's late arrival
+    # must never leave the bus quiet long enough for the servos to trip it and stop following
+    with start_bus(ids=(1, 2), faults="drop=0.05,seed=1") as b:
+        streamer, _ = stream_short(
+            b.port, tmp_path / "blocking.csv", settings={"fast_sync_read": False}
+        )
+        result = streamer.run()
+        snap = b.snapshot()
+    assert result.outcome == "completed" and result.stats.comm_errors > 0
+    assert all(s["bus_watchdog"] != WATCHDOG_TRIPPED for s in snap.values())
 
 
 def test_a_reply_arriving_in_parts_across_the_next_goals_is_kept(tmp_path) -> None:

@@ -166,10 +166,11 @@ class DynamixelDevice:
                     f"are ticks {ends[0]:.0f}..{ends[1]:.0f}, outside {lo}..{hi} of {mode} mode"
                 )
         self._sdk: Any = None
-        self._stale = False
         self._pending = False  # a fast sync read sent whose reply `poll_positions` collects
         self._next_poll_s = 0.0  # poll_positions asks the byte count no sooner than this
-        self._quiet_until = 0.0  # perf_counter time: a late reply may come until then
+        # perf_counter time until which a failed read's reply may still come, after which the
+        # input is flushed; None: no flush owed
+        self._late_until: float | None = None
         self._port: Any = None
         self._ph: Any = None
         self._writer: Any = None
@@ -247,20 +248,17 @@ class DynamixelDevice:
         if self._pending:  # a pipelined read nobody collected: drop its reply, read afresh
             self._pending = False
             self._expect_late_reply()
-        wait_s = self._quiet_until - time.perf_counter()
-        if wait_s > 0:
-            time.sleep(wait_s)
-        try:
-            return self._positions(self._read_fast() if self.fast_sync_read else self._read_each())
-        except TransientDeviceError:
-            self._expect_late_reply()
-            raise
+        if self._late_until is not None:
+            # let a late reply come (the SDK flushes it before the read), but never keep the bus
+            # quiet long enough for the servos' watchdog (20 ms units) to trip
+            cap_s = 0.005 * self.watchdog_units if self.watchdog_units else LATE_REPLY_S
+            time.sleep(max(0.0, min(self._late_until - time.perf_counter(), cap_s)))
+        return self._positions(self._read_fast() if self.fast_sync_read else self._read_each())
 
     def _expect_late_reply(self) -> None:
-        """A read failed or was dropped: its reply may still come within LATE_REPLY_S. Drop
-        whatever input there is once that has passed, before the next read."""
-        self._stale = True
-        self._quiet_until = time.perf_counter() + LATE_REPLY_S
+        """A transaction failed or was dropped: its reply may still come within LATE_REPLY_S.
+        The input is flushed once that has passed (`_io`), before the next read."""
+        self._late_until = time.perf_counter() + LATE_REPLY_S
 
     # ----- pipelined feedback (streamer hooks) --------------------------------------------------
 
@@ -274,7 +272,7 @@ class DynamixelDevice:
     def request_positions(self) -> bool:
         """Send the fast sync read instruction; `poll_positions` collects the reply. False (and
         nothing sent) while the reply of a failed read may still come (LATE_REPLY_S)."""
-        if time.perf_counter() < self._quiet_until:
+        if self._late_until is not None and time.perf_counter() < self._late_until:
             return False
         with self._io("fast sync read"):
             result = self._reader.fastSyncReadTxPacket()
@@ -303,11 +301,8 @@ class DynamixelDevice:
             raw, result, _ = self._ph.fastSyncReadRx(
                 port, self._sdk.BROADCAST_ID, FAST_BLOCK * len(self.ids)
             )
-        try:
-            return self._positions(self._fast_blocks(raw, result))
-        except TransientDeviceError:
-            self._expect_late_reply()
-            raise
+            blocks = self._fast_blocks(raw, result)
+        return self._positions(blocks)
 
     @property
     def _fast_reply_bytes(self) -> int:
@@ -350,9 +345,10 @@ class DynamixelDevice:
     def _io(self, what: str) -> Iterator[None]:
         """Turn the port going away (pyserial / termios errors) into a DeviceError."""
         try:
-            if self._stale and self._port is not None and time.perf_counter() >= self._quiet_until:
+            late = self._late_until
+            if late is not None and self._port is not None and time.perf_counter() >= late:
                 self._port.clearPort()  # drop late replies to an earlier, failed request
-                self._stale = False
+                self._late_until = None
             yield
         except TransientDeviceError:
             self._expect_late_reply()
@@ -448,7 +444,7 @@ class DynamixelDevice:
         if result == sdk.COMM_SUCCESS:
             return
         text = self._ph.getTxRxResult(result)
-        self._stale = True
+        self._expect_late_reply()
         who = "bus" if dxl_id == sdk.BROADCAST_ID else f"servo {dxl_id}"
         if result == sdk.COMM_RX_TIMEOUT:
             raise TransientTimeoutError(f"{who}: no reply {what} ({text})")
@@ -498,7 +494,7 @@ class DynamixelDevice:
             if result != sdk.COMM_SUCCESS:
                 raise DeviceError(f"fast sync read failed: {ph.getTxRxResult(result)}")
             raw, result, _ = ph.fastSyncReadRx(port, sdk.BROADCAST_ID, block * len(self.ids))
-        return self._fast_blocks(raw, result)
+            return self._fast_blocks(raw, result)
 
     def _fast_blocks(self, raw: list[int], result: int) -> dict[int, list[int]]:
         """Each servo's 8 data bytes from a fast sync read reply; TransientDeviceError if not
