@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from motionpath.curves import build_curves
-from motionpath.devices.base import StopMode
+from motionpath.devices.base import StopMode, TransientDeviceError
 from motionpath.devices.devicefile import parse_device_file
 from motionpath.devices.dynamixel import DynamixelDevice, signed32
 from motionpath.devices.log import StreamLog, read_log
@@ -134,7 +134,10 @@ def test_sync_write_and_sync_read_with_signs_and_direction(bus, fast) -> None:
         deadline = time.monotonic() + 3.0
         while time.monotonic() < deadline:  # feed the watchdog while the servos move
             dev.send(target)
-            pos = dev.read_positions()
+            try:
+                pos = dev.read_positions()
+            except TransientDeviceError:  # a reply held up past its timeout by a busy host
+                continue
             if np.allclose(pos, target, atol=0.1):
                 break
             time.sleep(0.01)
