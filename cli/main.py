@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import sys
 
@@ -70,8 +71,14 @@ def main(argv: list[str] | None = None) -> int:
         return ExitStatus.INTERRUPTED
 
 
+@functools.cache
+def _parser() -> argparse.ArgumentParser:
+    """One parser per process (building it imports every command module)."""
+    return build_parser()
+
+
 def _main(argv: list[str] | None) -> int:
-    parser = build_parser()
+    parser = _parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     # `motionpath sim NAME [options] -- [simulator options]`: what follows `--` is passed on
     passthrough: list[str] = []

@@ -144,16 +144,30 @@ def fd(values: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_pacer_sleeps_then_spins_to_the_exact_deadline() -> None:
-    clock = ManualClock(tick_s=1e-6)
+    clock = ManualClock(tick_s=1e-6, spins=True)
     pacer = Pacer(clock, spin_s=0.0005)
+    start = clock.time_s
     woke = pacer.wait_until(0.010)
     assert 0 <= woke - (pacer.t0 + 0.010) < 2e-6
     assert clock.sleeps == 1  # one sleep, then spinning on now()
+    spun_reads = (clock.time_s - start - (0.010 - 0.0005)) / clock.tick_s
+    assert spun_reads > 400  # 0.5 ms of 1 us reads
     assert pacer.due_index(np.arange(10) * 0.01, 3, pacer.t0 + 0.0551) == 5
 
 
+def test_a_virtual_clock_sleeps_to_the_deadline_without_spinning() -> None:
+    clock = ManualClock(tick_s=1e-6)  # a dry run's clock: its sleeps land on time
+    pacer = Pacer(clock, spin_s=0.0005)
+    reads = []
+    now = clock.now
+    clock.now = lambda: reads.append(1) or now()
+    woke = pacer.wait_until(0.010)
+    assert 0 <= woke - (pacer.t0 + 0.010) < 2e-6
+    assert clock.sleeps == 1 and len(reads) <= 2
+
+
 def test_pacer_tells_a_stall_of_the_process_from_its_own_idle_work() -> None:
-    clock = ManualClock(tick_s=1e-6)
+    clock = ManualClock(tick_s=1e-6, spins=True)
     pacer = Pacer(clock, spin_s=0.002)
     # the process does not run from 9.5 to 12.5 ms: between two clock reads of the spin
     clock.call_at(pacer.t0 + 0.0095, lambda: clock.advance(0.003))
@@ -233,7 +247,7 @@ def test_a_late_cycle_skips_ahead_without_a_burst() -> None:
 
 def test_missed_deadlines_are_told_apart_by_cause_and_logged() -> None:
     _, config, plan = make()
-    clock = ManualClock()
+    clock = ManualClock(spins=True)
     # after send 60 the process stalls for 3.5 periods from 1 ms before the next deadline: three
     # deadlines pass while it is not running; send 90 itself takes 1.6 periods (the device's
     # slowness, not a stall): the next sample goes 0.6 periods late
@@ -570,7 +584,7 @@ def test_documented_example_streams_dry_run(path, device) -> None:
 
 def test_pipelined_reads_never_delay_the_sends() -> None:
     _, config, plan = make()
-    clock = ManualClock()
+    clock = ManualClock(spins=True)
     # replies take 1.5 periods: every other due read is left out, no send is late
     device = PipelinedDevice(config, clock, reply_s=1.5 * PERIOD_S, lost={5})
     log_rows = []

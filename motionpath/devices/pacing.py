@@ -20,7 +20,11 @@ import numpy as np
 
 
 class Clock(Protocol):
-    """Monotonic seconds and a sleep; injected so tests need no real time."""
+    """Monotonic seconds and a sleep; injected so tests need no real time. `spins`: whether a
+    wait should spin on `now()` for the last fraction before a deadline (a real clock's sleep
+    wakes late; a virtual clock's sleep lands exactly, so spinning would only burn reads)."""
+
+    spins: bool
 
     def now(self) -> float: ...
 
@@ -29,6 +33,8 @@ class Clock(Protocol):
 
 class MonotonicClock:
     """The real clock: `time.perf_counter` and `time.sleep`."""
+
+    spins = True
 
     def now(self) -> float:
         return time.perf_counter()
@@ -40,9 +46,12 @@ class MonotonicClock:
 
 class ManualClock:
     """A fake clock for tests and dry runs: time moves only when slept on, plus `tick_s` per
-    `now()` call (so spin loops end). `call_at(time_s, fn)` runs `fn` once that time is passed."""
+    `now()` call (so spin loops end). `call_at(time_s, fn)` runs `fn` once that time is passed.
+    Its sleeps land on time, so waits sleep to the deadline instead of spinning, unless a test
+    models the real spin (`spins=True`)."""
 
-    def __init__(self, start_s: float = 0.0, tick_s: float = 1e-6) -> None:
+    def __init__(self, start_s: float = 0.0, tick_s: float = 1e-6, spins: bool = False) -> None:
+        self.spins = spins
         self.time_s = start_s
         self.tick_s = tick_s
         self.sleeps = 0
@@ -117,10 +126,11 @@ class Pacer:
         self.entered_late = remaining < 0
         self.overslept_s = 0.0
         self.longest_idle_s = 0.0
-        if remaining > self.spin_s:
-            self.clock.sleep(remaining - self.spin_s)
+        spin_s = self.spin_s if self.clock.spins else 0.0
+        if remaining > spin_s:
+            self.clock.sleep(remaining - spin_s)
             woke = self.clock.now()
-            self.overslept_s = max(0.0, woke - (deadline - self.spin_s))
+            self.overslept_s = max(0.0, woke - (deadline - spin_s))
             now = woke
         stalled, mark = False, now
         while now < deadline:

@@ -17,7 +17,9 @@ URLs: ``NAME``, ``NAME:PORT`` or ``NAME://HOST/PATH?key=value&...``, e.g.
 from __future__ import annotations
 
 import difflib
+import functools
 import importlib
+import sys
 from typing import TYPE_CHECKING, Any
 from urllib.parse import parse_qsl, urlsplit
 
@@ -44,10 +46,16 @@ DRIVERS: dict[str, str] = {
 
 def _registered() -> dict[str, str]:
     """Ours, plus those of other packages (entry points), ours first."""
+    return dict(_scan(tuple(sys.path)))
+
+
+@functools.lru_cache(maxsize=4)
+def _scan(search_path: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    """The entry-point scan, once per import path (it reads every installed distribution)."""
     from importlib.metadata import entry_points
 
     found = {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
-    return {**found, **DRIVERS}
+    return tuple({**found, **DRIVERS}.items())
 
 
 def known_drivers() -> tuple[str, ...]:

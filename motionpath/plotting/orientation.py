@@ -8,15 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from motionpath.errors import InputError
-from motionpath.plotting.style import (
-    KIND_NAMES,
-    VIOLATION_COLOR,
-    channel_color,
-    draw_keyframe_lines,
-    figure_style,
-    new_figure,
-    unit_of,
-)
+from motionpath.plotting import style
 from motionpath.sampling.samples import sample_times
 
 
@@ -36,16 +28,16 @@ def orientation_figure(
     limits = {(r.channel, r.kind): r for r in limits}
     key_t = path.keyframe_time_s if keyframe_time_s is None else keyframe_time_s
     rows = len(oriented.produced) + len(oriented.rotations)
-    with figure_style():
-        fig = new_figure(3.4 * 4, 1.9 * rows + 1.2)
+    with style.figure_style():
+        fig = style.new_figure(3.4 * 4, 1.9 * rows + 1.2)
         axes = fig.subplots(rows, 4, sharex=True, squeeze=False)
         for i, p in enumerate(oriented.produced):
             for nu in range(4):
                 ax = axes[i, nu]
-                kind = KIND_NAMES[nu]
-                ax.plot(t, produced[nu][:, i], color=channel_color(i), gid=f"{p.name}:{kind}")
+                kind = style.KIND_NAMES[nu]
+                ax.plot(t, produced[nu][:, i], color=style.channel_color(i), gid=f"{p.name}:{kind}")
                 _limit(ax, p.limits.by_kind()[kind], limits.get((p.name, kind)))
-                ax.set_ylabel(f"{p.name} [{unit_of(p.unit, nu)}]")
+                ax.set_ylabel(f"{p.name} [{style.unit_of(p.unit, nu)}]")
                 if i == 0:
                     ax.set_title(kind)
         for j, (r, values) in enumerate(zip(oriented.rotations, rot, strict=True)):
@@ -67,14 +59,19 @@ def orientation_figure(
                 ax = axes[row, panel]
                 for c, a in enumerate("xyz"):
                     ax.plot(t, block[:, c], lw=1, label=a)
-                ax.plot(t, np.linalg.norm(block, axis=1), color="black", gid=f"{r.name}:{kind}",
-                        label="|.|")
+                ax.plot(
+                    t,
+                    np.linalg.norm(block, axis=1),
+                    color="black",
+                    gid=f"{r.name}:{kind}",
+                    label="|.|",
+                )
                 _limit(ax, getattr(r.group.limits, kind), limits.get((r.name, kind)))
                 ax.set_ylabel(f"{kind.replace('_', ' ')} [{unit}{suffix}]")
                 ax.legend(fontsize="small")
             axes[row, 3].set_visible(False)
         for ax in axes.ravel():
-            draw_keyframe_lines(ax, key_t)
+            style.draw_keyframe_lines(ax, key_t)
             ax.margins(x=0)
         for nu in range(4):
             axes[-1, nu].set_xlabel("time [s]")
@@ -89,4 +86,4 @@ def _limit(ax, limit, report) -> None:
     for v in (lo, hi):
         ax.axhline(v, color="grey", ls="--", lw=0.8)
     if report is not None and not report.ok:
-        ax.plot([report.time_s], [report.value], "o", color=VIOLATION_COLOR, gid="violation")
+        ax.plot([report.time_s], [report.value], "o", color=style.VIOLATION_COLOR, gid="violation")

@@ -115,8 +115,14 @@ UNIT_TO_SI = {"rad": 1.0, "deg": math.pi / 180.0, "m": 1.0, "mm": 1e-3, "": 1.0}
 JOINT_UNITS = ("rad", "deg")
 LENGTH_UNITS = ("m", "mm")
 CONTROLLER_RATE_HZ = {"e-series": 500.0, "cb3": 125.0}
-RUNTIME_STATES = {0: "STOPPING", 1: "STOPPED", 2: "PLAYING", 3: "PAUSING", 4: "PAUSED",
-                  5: "RESUMING"}
+RUNTIME_STATES = {
+    0: "STOPPING",
+    1: "STOPPED",
+    2: "PLAYING",
+    3: "PAUSING",
+    4: "PAUSED",
+    5: "RESUMING",
+}
 UR_DEFAULT_APPROACH = {"joints": (1.05, 1.4), "tool": (0.25, 1.2)}  # ur_rtde's moveJ/moveL
 RATE_WINDOW_S = 0.5
 #: bound of any joint (rad/s) or TCP (m/s) speed, for the reply deadline of a blocking stop
@@ -154,6 +160,8 @@ class ClientClock:
     """Seconds on the client's steady clock (= time.monotonic on Linux) whose `sleep` is the
     client's ``waitPeriod`` in the worker process (one request). Before `attach` and once the
     worker is gone, plain time.sleep."""
+
+    spins = True
 
     def __init__(self) -> None:
         self._client: UrClient | None = None
@@ -526,9 +534,7 @@ class UrDevice(ConfiguredDevice):
             self.send(target)
             holds += 1
             self.clock.sleep(self.servo_time_s)
-        self._event(
-            f"ur: held the last sample for {holds} more cycles: within {error:.3g} of it"
-        )
+        self._event(f"ur: held the last sample for {holds} more cycles: within {error:.3g} of it")
         return True
 
     def decelerate(self) -> None:
@@ -660,13 +666,10 @@ class UrDevice(ConfiguredDevice):
             self._event(f"ur: dashboard at {self.host}: {said}: program stopped")
             return
         if reconnected:
-            after = (
-                "the program the client uploaded again has no watchdog: stop it on the pendant"
-            )
+            after = "the program the client uploaded again has no watchdog: stop it on the pendant"
         elif self._watchdog_set_hz > 0:
             after = (
-                f"the controller's RTDE watchdog ({self._watchdog_set_hz:.3g} Hz) stops the "
-                "program"
+                f"the controller's RTDE watchdog ({self._watchdog_set_hz:.3g} Hz) stops the program"
             )
         else:
             after = "no watchdog was set: the program holds the last target until stopped"
@@ -834,9 +837,10 @@ class UrDevice(ConfiguredDevice):
     def _pose(self, position: np.ndarray) -> np.ndarray:
         """Path units (axes,) -> the pose vector in SI units and canonical order: joints (6,),
         x y z + rotation vector or Euler angles (6,), or x y z + quaternion (7,)."""
-        raw = np.array(
-            [a.to_device(v) for a, v in zip(self.config.axes, position, strict=True)]
-        ) * self._to_si
+        raw = (
+            np.array([a.to_device(v) for a, v in zip(self.config.axes, position, strict=True)])
+            * self._to_si
+        )
         out = np.empty(raw.size)
         out[self._order] = raw
         return out
