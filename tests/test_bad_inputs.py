@@ -338,6 +338,41 @@ def test_fastest_timing_slower_than_a_path_may_last_is_refused(tmp_path):
     refused_by_all(path_commands(f, tmp_path), f, "3:39", "at least 1e+07 s")
 
 
+def test_fastest_on_the_command_line_is_refused_where_no_limited_channel_moves(tmp_path):
+    text = (
+        PATH.replace("pan: 10}", "pan: 0, tilt: 5}")
+        .replace("keyframes:", "  tilt: {unit: deg}\nkeyframes:")
+        .replace("{t: 0, pan: 0}", "{t: 0, pan: 0, tilt: 0}")
+    )
+    f = write(tmp_path, text)
+    assert main_cli("check", f)[0] == 0  # keyframe timing: fine
+    for cmd in ("check", "sample"):
+        args = (cmd, f, "--fastest") + (("-o", tmp_path / "o.csv") if cmd == "sample" else ())
+        first = assert_refused(main_cli(*args), f, "1:1", "fastest timing: no channel that moves")
+        assert "('pan' keeps its value)" in first
+    assert not (tmp_path / "o.csv").exists()
+    file_law = write(tmp_path, text + "timing: {mode: fastest}\n", "law.yaml")
+    assert_refused(main_cli("validate", file_law), file_law, "8:16", "('pan' keeps its value)")
+
+
+def test_a_fastest_law_too_slow_to_sample_names_the_limit_that_holds_it(tmp_path):
+    text = PATH.replace("velocity: 100}", "velocity: 100, acceleration: 1e-9}")
+    f = write(tmp_path, text)
+    start = time.monotonic()
+    first = assert_refused(main_cli("check", f, "--fastest"), f, "3:3", "more than 10,000,000")
+    assert "hold it back: pan acceleration 1e-09 deg/s^2" in first
+    assert time.monotonic() - start < 10
+
+
+def test_a_look_at_target_on_the_camera_path_is_refused_at_look_at(tmp_path):
+    text = (CONFIGS / "orbit-look-at.yaml").read_text()
+    f = write(tmp_path, text.replace("point: [0, 0, 1.5]", "point: [0, -4, 1.5]"))
+    line = next(i for i, s in enumerate(text.splitlines(), 1) if s.startswith("look_at:"))
+    for cmd in (("check", f), ("sample", f, "-o", tmp_path / "o.csv")):
+        first = assert_refused(main_cli(*cmd), f, f"{line}:1", "at t=9.0000 s the camera (x, y, z)")
+        assert "is at the target (0, -4, 1.5)" in first
+
+
 @pytest.mark.parametrize(
     "old, new, message",
     [

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from motionpath.checks.stream_jumps import stream_jumps
 from motionpath.curves.build import build_curves
-from motionpath.errors import InputError
+from motionpath.errors import InputError, PathFileError
 from motionpath.io.pathfile import parse_path
 from motionpath.model.timing import FASTEST
 from motionpath.splines import PiecewiseCubic
@@ -149,7 +149,7 @@ def test_fastest_stops_at_a_kink():
 def test_fastest_needs_limits():
     text = "channels: {x: {unit: mm}}\nkeyframes: [{t: 0, x: 0}, {t: 1, x: 1}]\n"
     path = parse_path(text, "n.yaml")
-    with pytest.raises(InputError, match="needs a velocity or acceleration limit"):
+    with pytest.raises(PathFileError, match="no channel has a velocity or acceleration limit"):
         fastest_curve(build_curves(path), RATE)
 
 

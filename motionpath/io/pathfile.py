@@ -31,7 +31,7 @@ from motionpath.io.schema import (
 )
 from motionpath.io.yaml_source import YList, YMap, parse_yaml, read_yaml_file
 from motionpath.model.limits import Limits
-from motionpath.model.path import Channel, ChannelKeys, Interpolation, Path
+from motionpath.model.path import Channel, ChannelKeys, Interpolation, Path, nothing_to_time_by
 from motionpath.model.timing import EASE_SHAPES, KEYFRAMES, TIMING_MODES, Ease, TimeLaw
 from motionpath.orientation.wrap import unwrap_keys
 from motionpath.splines import FAMILIES
@@ -273,7 +273,18 @@ def path_from_data(root: Any, file: str) -> Path:
         source=file,
         rotations=orientation.build(kfs, times, closed),
         look_at=orientation.look_at,
+        locs=_locations(root),
     )
+
+
+def _locations(root: YMap) -> dict[str, SourceLocation]:
+    """Where the file's top-level keys, its channels and its groups are ("" is the file)."""
+    locs = {"": root.loc, **{str(k): root.key_locs[k] for k in root}}
+    for section in ("channels", "groups"):
+        m = root.get(section)
+        if isinstance(m, YMap):
+            locs.update({f"{section}.{k}": m.key_locs[k] for k in m})
+    return locs
 
 
 def _tangents(kf: YMap, i: int, keyed: list[str], interp_of: dict) -> dict[str, tuple]:
@@ -499,7 +510,7 @@ def _check_duration(
             )
         values = np.stack([c.keys.values for c in members], axis=1)
         steps = np.linalg.norm(np.diff(values, axis=0), axis=1)
-        if not any(_moves(c) for c in members):
+        if not any(c.moves for c in members):
             raise PathFileError(
                 f"timing mode arclength: group {gname!r} ({', '.join(groups[gname])}) does not "
                 "move (every key at the same place), so there is no length to travel; use "
@@ -524,14 +535,10 @@ def _check_duration(
                     where,
                 )
     elif timing.mode == "fastest":  # each channel's travel at its velocity limit
-        limited = [c for c in channels if c.limits.velocity or c.limits.acceleration]
-        if not any(_moves(c) for c in limited) and not root.get("rotations"):
-            still = ", ".join(repr(c.name) for c in limited)
+        why = nothing_to_time_by(channels, bool(root.get("rotations")))
+        if why:
             raise PathFileError(
-                "timing mode fastest: no channel that moves has a velocity or acceleration "
-                f"limit ({still} {'keeps its value' if len(limited) == 1 else 'keep their values'})"
-                ", so there is nothing to time the move by; limit a moving channel or use "
-                "`mode: keyframes`",
+                f"timing mode fastest: {why}; limit a moving channel or use `mode: keyframes`",
                 m.at("mode"),
             )
         span, at_least = 0.0, True
@@ -561,10 +568,3 @@ def _check_duration(
             "shorten the path",
             root.at("rate"),
         )
-
-
-def _moves(channel: Channel) -> bool:
-    """Whether a channel's curve leaves its first value (keys apart, or a non-zero tangent)."""
-    k = channel.keys
-    tangents = np.concatenate([k.velocity_in, k.velocity_out])
-    return bool(np.ptp(k.values) > 0 or np.any(np.nan_to_num(tangents) != 0))

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from motionpath.errors import PathFileError, SourceLocation
 from motionpath.model.limits import Limits
 from motionpath.model.record import ArrayRecord
 from motionpath.model.timing import KEYFRAMES, TimeLaw
@@ -14,13 +15,17 @@ from motionpath.model.timing import KEYFRAMES, TimeLaw
 
 @dataclass(frozen=True)
 class Interpolation:
-    """A family and its default Kochanek-Bartels parameters and end rule."""
+    """A family and its default Kochanek-Bartels parameters and end rule; beta1/beta2 are the
+    beta-spline's default bias and tension, knots the B-spline's knot rule."""
 
     type: str = "natural"
     tension: float = 0.0
     continuity: float = 0.0
     bias: float = 0.0
     ends: str = "clamped"
+    beta1: float = 1.0
+    beta2: float = 0.0
+    knots: str = "keyframes"
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,6 +41,16 @@ class ChannelKeys(ArrayRecord):
     velocity_in: np.ndarray
     velocity_out: np.ndarray
     keyframe: np.ndarray
+    #: beta-spline bias and tension per key (all 1 and 0 when not given)
+    beta1: np.ndarray | None = None
+    beta2: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.beta1 is None:
+            object.__setattr__(self, "beta1", np.ones(np.shape(self.time_s)))
+        if self.beta2 is None:
+            object.__setattr__(self, "beta2", np.zeros(np.shape(self.time_s)))
+        super().__post_init__()
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,6 +61,29 @@ class Channel:
     interpolation: Interpolation
     keys: ChannelKeys
     wrap_period: float | None = None  # `wrap:` keys were unwrapped with this period
+
+    @property
+    def moves(self) -> bool:
+        """Whether the curve leaves its first value (keys apart, or a non-zero tangent)."""
+        k = self.keys
+        tangents = np.concatenate([k.velocity_in, k.velocity_out])
+        return bool(np.ptp(k.values) > 0 or np.any(np.nan_to_num(tangents) != 0))
+
+
+def nothing_to_time_by(channels, rotations: bool = False) -> str | None:
+    """Why fastest timing has no bound (no channel with a velocity or acceleration limit moves,
+    and no rotation group), or None when it has one: the rule of file and library alike."""
+    limited = [c for c in channels if c.limits.velocity or c.limits.acceleration]
+    if rotations or any(c.moves for c in limited):
+        return None
+    if not limited:
+        return "no channel has a velocity or acceleration limit: nothing to time the move by"
+    still = ", ".join(repr(c.name) for c in limited)
+    keeps = "keeps its value" if len(limited) == 1 else "keep their values"
+    return (
+        f"no channel that moves has a velocity or acceleration limit ({still} {keeps}), "
+        "so there is nothing to time the move by"
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,6 +103,17 @@ class Path:
     # orientation parts: RotationGroup and LookAt (motionpath.model.rotation)
     rotations: tuple[Any, ...] = ()
     look_at: tuple[Any, ...] = ()
+    #: where the file's parts are: "" the file, top-level keys (`timing`, `look_at`, ...),
+    #: `channels.<name>`, `groups.<name>`; empty for a path not read from a file
+    locs: dict[str, SourceLocation] = field(default_factory=dict)
+
+    def error(self, key: str, message: str) -> PathFileError:
+        """An error about the path's `key` (`timing`, `channels.pan`, ...) at its place in the
+        file (the file itself when the key has none; no place for a path built in code)."""
+        where = self.locs.get(key, self.locs.get(""))
+        if where is None and self.source:
+            return PathFileError(f"{self.source}: {message}")
+        return PathFileError(message, where)
 
     @property
     def channel_names(self) -> tuple[str, ...]:

@@ -38,9 +38,23 @@ class LookAtCurve:
         frac = np.arange(GRID_PER_INTERVAL) / GRID_PER_INTERVAL
         u = np.r_[(bp[:-1, None] + np.diff(bp)[:, None] * frac[None, :]).ravel(), bp[-1]]
         d = self._direction(curves.evaluate(u, 0))
+        self._refuse_coincidence(path, u, d)
         ref = look_at(np.zeros_like(d), d, over_the_top=spec.over_the_top)
         self._grid_u, self._ref_pan, self._ref_tilt = u, ref.pan_deg, ref.tilt_deg
         self._cache: tuple | None = None
+
+    def _refuse_coincidence(self, path, u: np.ndarray, d: np.ndarray) -> None:
+        """The camera passing through its target has no direction to look: refuse it, at the
+        file's `look_at`, with the first keyframe time u where it happens."""
+        at = np.flatnonzero(np.linalg.norm(d, axis=1) == 0.0)
+        if at.size:
+            target = ", ".join(self.spec.target or [f"{v:g}" for v in self.spec.point])
+            raise path.error(
+                "look_at",
+                f"look_at: at t={u[at[0]]:.4f} s the camera ({', '.join(self.spec.camera)}) is "
+                f"at the target ({target}), so there is no direction to look; move the target "
+                "off the camera's path",
+            )
 
     @property
     def names(self) -> tuple[str, ...]:

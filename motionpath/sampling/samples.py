@@ -57,7 +57,7 @@ def sample_count(interval: tuple[float, float], rate_hz: float) -> int:
     if not steps < MAX_SAMPLES:
         raise InputError(
             f"{duration:g} s at {rate_hz:g} Hz takes {steps + 1:,.0f} samples, more than the "
-            f"{MAX_SAMPLES:,} motionpath samples a path into: lower the rate"
+            f"{MAX_SAMPLES:,} motionpath takes of one path: lower the rate"
         )
     whole = int(np.floor(steps + 1e-9))
     return whole + 1 + (1 if steps - whole > 1e-9 else 0)

@@ -28,7 +28,9 @@ import numpy as np
 
 from motionpath.curves.build import PathCurves
 from motionpath.errors import InputError
-from motionpath.model.limits import DERIVATIVE_ORDER
+from motionpath.model.limits import DERIVATIVE_ORDER, with_suffix
+from motionpath.model.path import nothing_to_time_by
+from motionpath.model.timing import MAX_SAMPLES
 from motionpath.splines import PiecewiseCubic
 from motionpath.timing.retime import ParameterLaw, RetimedCurve, dense_peaks
 
@@ -268,9 +270,30 @@ def _fine_times(law: PiecewiseCubic, rate_hz: float) -> np.ndarray:
     return np.unique(t)
 
 
-def has_rate_limits(path) -> bool:
-    return any(
-        c.limits.velocity is not None or c.limits.acceleration is not None for c in path.channels
+def _timing_key(path) -> str:
+    return "timing" if path.timing.mode == "fastest" else ""
+
+
+def _check_samples(curves, law: PiecewiseCubic, rate_hz: float, fine: np.ndarray, factor):
+    """Refuse a fastest law too long to sample at rate_hz, naming the limits that make it so."""
+    t0, t1 = law.interval
+    if (t1 - t0) * rate_hz < MAX_SAMPLES:
+        return
+    path = curves.path
+    scaled = RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
+    peaks = _peaks_at(scaled, t0 + (fine - fine[0]) * factor)
+    binding, key = [], _timing_key(path)
+    for i, ch in enumerate(path.channels):
+        for kind, nu in DERIVATIVE_ORDER.items():
+            limit = getattr(ch.limits, kind) if nu else None
+            if limit is not None and peaks[nu][i] >= 0.99 * limit:
+                binding.append(f"{ch.name} {kind} {limit:g} {with_suffix(ch.unit, kind)}")
+                key = key or f"channels.{ch.name}"
+    raise path.error(
+        key,
+        f"fastest timing: within the limits the path takes {t1 - t0:.6g} s, more than "
+        f"{MAX_SAMPLES:,} samples at {rate_hz:g} Hz"
+        + (f"; the limits that hold it back: {', '.join(binding)}" if binding else ""),
     )
 
 
@@ -278,10 +301,9 @@ def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     """The fastest retimed path within every channel's velocity, acceleration and jerk limits,
     verified on its samples at `rate_hz` (see the module docstring)."""
     path = curves.path
-    if not has_rate_limits(path):
-        raise InputError(
-            "fastest timing needs a velocity or acceleration limit on at least one channel"
-        )
+    why = nothing_to_time_by(path.channels)
+    if why:
+        raise path.error(_timing_key(path), f"fastest timing: {why}")
     grid, knot_idx = _grid(curves)
     cap, a, b = _bounds(curves, grid)
     cap[0] = cap[-1] = 0.0
@@ -309,8 +331,10 @@ def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     for law in candidates:
         # one exact scaling on times that scale with the law, then verify on the real samples
         curve = RetimedCurve(curves, ParameterLaw(law, u_interval), "fastest")
-        _, factor = _worst_ratio(path, curve, _fine_times(law, rate_hz), rate_hz)
+        fine = _fine_times(law, rate_hz)
+        _, factor = _worst_ratio(path, curve, fine, rate_hz)
         law = scale_time(law, factor)
+        _check_samples(curves, law, rate_hz, fine, factor)
         for _ in range(20):
             curve = RetimedCurve(curves, ParameterLaw(law, u_interval), "fastest")
             worst, factor = _worst_ratio(path, curve, None, rate_hz)
