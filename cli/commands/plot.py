@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  motionpath plot configs/robot-joints.yaml --channels j1,j2 -o joints.svg\n"
         "  motionpath plot configs/crane-hermite.yaml --view path --hull -o crane.pdf\n"
         "  motionpath plot configs/pan-tilt-head.yaml --group pan,tilt  # ad-hoc group\n"
-        "  motionpath plot --log stream.csv -o following.png",
+        "  motionpath plot --log run.csv -o following.png           # a stream's --log",
     )
     p.add_argument(
         "file", metavar="FILE", nargs="?", help="path file (YAML), see docs/path-format.md"

@@ -28,8 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  motionpath sample configs/slider-pan-tilt.yaml            # CSV to stdout\n"
         "  motionpath sample configs/robot-joints.yaml --rate 500 -o joints.npz\n"
         "  motionpath sample configs/pan-tilt-head.yaml --derivatives -o head.csv\n"
-        "  motionpath sample configs/crane.yaml --by arclength --step 5 -o every-5mm.csv\n"
-        "  motionpath sample configs/crane.yaml --fastest --derivatives -o fastest.npz",
+        "  motionpath sample configs/crane-hermite.yaml --by arclength --step 0.005 -o every-5mm.csv\n"
+        "  motionpath sample configs/crane-hermite.yaml --fastest --derivatives -o fastest.npz",
     )
     add_path_argument(p)
     add_rate_argument(p)

@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         " --log run.csv\n"
         "  motionpath stream configs/pan-tilt-head.yaml --device configs/devices/sim-pan-tilt.yaml"
         " --dry-run\n"
-        "  motionpath stream path.yaml --device dev.yaml --port /dev/ttyUSB0 --rate 500",
+        "on your own rig, a device file with its driver, and the port named there or here:\n"
+        "  --port /dev/ttyUSB0, --port dynamixel:///dev/ttyUSB0?baud=1000000 (docs/devices.md)",
     )
     add_path_argument(p)
     p.add_argument("--device", required=True, metavar="DEVICE.yaml", help="device file")

@@ -1,0 +1,109 @@
+"""The documentation runs as written: every YAML example in README.md and docs/*.md is a whole
+file that loads (a path file, or a device file where it names a `driver:`) and checks, and every
+`motionpath ...` command in their shell blocks and in `--help` runs (streams to simulators in the
+slow test)."""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+from motionpath.io.devicefile import parse_device_file
+from tests.helpers import REPO, main_cli, run_cli
+
+DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+#: commands that serve until stopped: shown in the docs, exercised by their own tests
+SERVES = ("motionpath sim ",)
+
+
+def _blocks(language: str) -> list[tuple[Path, int, str]]:
+    out = []
+    for doc in DOCS:
+        text = doc.read_text()
+        for m in re.finditer(rf"```{language}\n(.*?)```", text, re.S):
+            out.append((doc, text[: m.start()].count("\n") + 2, m.group(1)))
+    return out
+
+
+YAML = _blocks("yaml")
+COMMANDS = [
+    (doc, line + i, cmd.split(" #")[0].strip())
+    for doc, line, body in _blocks("(?:sh|bash|console)")
+    for i, cmd in enumerate(body.splitlines())
+    if cmd.startswith("motionpath ") and not cmd.startswith(SERVES)
+]
+
+
+def _help_examples() -> list[tuple[Path, int, str]]:
+    """The example lines of `motionpath --help` and of each command's `--help`."""
+    from motionpath_cli.main import COMMANDS as SUBCOMMANDS
+
+    out = []
+    for name in ("", *(n for n, _ in SUBCOMMANDS)):
+        _, text, _ = main_cli(*([name] if name else []), "--help")
+        for i, line in enumerate(text.splitlines()):
+            cmd = line.split(" #")[0].strip()
+            if cmd.startswith("motionpath ") and not cmd.startswith(SERVES):
+                out.append((Path(f"motionpath {name} --help".replace("  ", " ")), i + 1, cmd))
+    return out
+
+
+def _id(item) -> str:
+    return f"{item[0].name}:{item[1]}"
+
+
+def test_the_docs_have_examples():
+    assert len(YAML) >= 6 and len(COMMANDS) >= 10
+
+
+@pytest.mark.parametrize("block", YAML, ids=[_id(b) for b in YAML])
+def test_each_yaml_example_is_a_whole_file_that_loads_and_checks(block, tmp_path):
+    doc, line, text = block
+    f = tmp_path / f"{doc.stem}-{line}.yaml"
+    f.write_text(text)
+    if re.search(r"^driver:", text, re.M):
+        parse_device_file(text, str(f))
+        assert main_cli("check", f)[0] == 0
+        return
+    status, _, err = main_cli("check", f)
+    assert status in (0, 1), f"{doc.name}:{line}: {err}"  # 1: a limit exceeded on purpose
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    """Where a reader runs the docs' commands: the repository's configs and the README's
+    move.yaml (its 30-second example, which the commands name)."""
+    readme = (REPO / "README.md").read_text()
+    move = re.search(r"```yaml\n# move.yaml\n(.*?)```", readme, re.S).group(1)
+    (tmp_path / "move.yaml").write_text(move)
+    os.symlink(REPO / "configs", tmp_path / "configs")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _runs_a_device(cmd: str) -> bool:
+    return (" stream " in f" {cmd} " and "--dry-run" not in cmd) or "--log run.csv" in cmd
+
+
+def test_each_command_without_a_device_runs_as_written(workdir):
+    ran = 0
+    for doc, line, cmd in COMMANDS + _help_examples():
+        if _runs_a_device(cmd):
+            continue
+        status, _, err = main_cli(*shlex.split(cmd.split(" | ")[0])[1:])  # a pipe's first part
+        assert status == 0, f"{doc.name}:{line}: {cmd}: {err}"
+        ran += 1
+    assert ran >= 8
+
+
+@pytest.mark.slow
+def test_each_streaming_command_runs_as_written_on_the_simulators(workdir):
+    streams = [(d, n, c) for d, n, c in COMMANDS + _help_examples() if _runs_a_device(c)]
+    assert streams
+    for doc, line, cmd in streams:  # in the docs' order: a stream's log, then its plot
+        proc = run_cli(*shlex.split(cmd)[1:], cwd=workdir)
+        assert proc.returncode == 0, f"{doc.name}:{line}: {cmd}: {proc.stderr}"
