@@ -107,3 +107,27 @@ def test_each_streaming_command_runs_as_written_on_the_simulators(workdir):
     for doc, line, cmd in streams:  # in the docs' order: a stream's log, then its plot
         proc = run_cli(*shlex.split(cmd)[1:], cwd=workdir)
         assert proc.returncode == 0, f"{doc.name}:{line}: {cmd}: {proc.stderr}"
+
+
+def test_the_documented_input_bounds_are_the_loaders():
+    from motionpath.io import schema, yaml_source
+    from motionpath.model import timing
+
+    text = " ".join((REPO / "docs" / "path-format.md").read_text().split())
+    said = [
+        f"at most {yaml_source.MAX_FILE_BYTES // 2**20} MiB",
+        f"at most {yaml_source.MAX_DEPTH} levels of nesting and {yaml_source.MAX_NODES:,} nodes",
+        f"within +-{_e(schema.MAX_MAGNITUDE)};",
+        f"at least {_e(schema.MIN_POSITIVE)};",
+        f"within +-{_e(schema.MAX_TIME_S)} s",
+        f"at least {_e(schema.MIN_KEY_GAP_S)} s apart",
+        f"at most {timing.MAX_RATE_HZ:g} Hz",
+        f"at most {timing.MAX_SAMPLES:,} samples",
+    ]
+    for words in said:
+        assert words in text, words
+
+
+def _e(value: float) -> str:
+    """1e12, 1e-9: a power of ten as the docs write it."""
+    return f"{value:.0e}".replace("e+", "e").replace("e0", "e").replace("e-0", "e-")
