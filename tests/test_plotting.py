@@ -347,7 +347,7 @@ def test_cli_defaults_log_and_errors(tmp_path, tight_file, monkeypatch, capsys):
     assert main(["plot", "--log", "bad.csv"]) == 2
     capsys.readouterr()
     assert main(["plot", str(tight_file), "--channels", "q"]) == 2
-    assert "unknown channel 'q'" in capsys.readouterr().err
+    assert f"unknown channel 'q' in {tight_file}" in capsys.readouterr().err
     assert main(["plot", str(tight_file), "-o", "x.jpg"]) == 2
     assert main(["plot"]) == 2
     no_groups = tmp_path / "plain.yaml"

@@ -46,7 +46,7 @@ def select_channels(path: Path, channels: Sequence[str] | None) -> list[int]:
         if name not in names:
             close = difflib.get_close_matches(name, names, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else f"; known: {', '.join(names)}"
-            raise InputError(f"unknown channel {name!r}{hint}")
+            raise InputError(f"unknown channel {name!r} in {path.source or 'the path'}{hint}")
         out.append(names.index(name))
     if not out:
         raise InputError("no channels selected")

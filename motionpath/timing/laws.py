@@ -36,7 +36,8 @@ def group_name(path: Path, requested: str | None = None) -> str:
     if requested is not None:
         if requested not in path.groups:
             known = ", ".join(path.groups) or "none"
-            raise InputError(f"no channel group {requested!r} in the path (groups: {known})")
+            where = path.source or "the path"
+            raise InputError(f"no channel group {requested!r} in {where} (groups: {known})")
         return requested
     if len(path.groups) == 1:
         return next(iter(path.groups))
