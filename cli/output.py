@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
+import struct
 import sys
 import tempfile
-import zipfile
+import zlib
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -104,32 +106,89 @@ def write_json(stream, names: list[str], chunks: Iterable[np.ndarray], meta: dic
     stream.write("\n")
 
 
-def write_npz(stream, names: list[str], chunks: Iterable[np.ndarray]) -> None:
-    """An .npz (zip of .npy) written column by column from the chunks, without holding them all.
+def write_npz(stream, names: list[str], chunks: Iterable[np.ndarray], rows: int) -> None:
+    """An .npz (an uncompressed zip of one float64 .npy per column) of `rows` rows, written once.
 
-    Each chunk is written once per column into per-column temp files, then zipped."""
+    The zip is laid out by hand (PKWARE APPNOTE 6.3: local headers with Zip64 sizes, the central
+    directory, the Zip64 end records): each column's member has its place known in advance, so
+    each chunk's columns go straight to their places in the seekable `stream`, and the CRC-32s
+    are patched into the local headers at the end. Nothing is held, nothing written twice."""
     import numpy as np
 
-    with tempfile.TemporaryDirectory() as tmp:
-        files = [open(os.path.join(tmp, f"{i}.raw"), "wb") for i in range(len(names))]
-        rows = 0
-        try:
-            for table in chunks:
-                rows += table.shape[0]
-                for i, f in enumerate(files):
-                    f.write(np.ascontiguousarray(table[:, i], dtype="<f8").tobytes())
-        finally:
-            for f in files:
-                f.close()
-        with zipfile.ZipFile(stream, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
-            for i, name in enumerate(names):
-                with zf.open(f"{_npz_key(name)}.npy", "w", force_zip64=True) as member:
-                    np.lib.format.write_array_header_1_0(
-                        member, {"descr": "<f8", "fortran_order": False, "shape": (rows,)}
-                    )
-                    with open(os.path.join(tmp, f"{i}.raw"), "rb") as raw:
-                        while block := raw.read(1 << 22):
-                            member.write(block)
+    if not stream.seekable():  # a pipe: lay it out in a temporary file, then copy it over
+        with tempfile.TemporaryFile() as tmp:
+            write_npz(tmp, names, chunks, rows)
+            tmp.seek(0)
+            while block := tmp.read(1 << 22):
+                stream.write(block)
+        return
+    members = []
+    offset = stream.tell()
+    for name in names:
+        key = f"{_npz_key(name)}.npy".encode()
+        header = _npy_header(np, rows)
+        size = len(header) + 8 * rows
+        members.append([key, offset, header, size, zlib.crc32(header)])
+        offset += _LOCAL.size + len(key) + _ZIP64_LOCAL.size + size
+    for key, at, header, size, _ in members:
+        stream.seek(at)
+        stream.write(_local_header(key, size, 0) + header)
+    done = 0
+    for table in chunks:
+        table = np.asarray(table, dtype="<f8")
+        if done + table.shape[0] > rows:
+            raise ValueError(f"write_npz: more than the {rows} rows announced")
+        for i, member in enumerate(members):
+            data = np.ascontiguousarray(table[:, i]).tobytes()
+            key, at, header = member[0], member[1], member[2]
+            stream.seek(at + _LOCAL.size + len(key) + _ZIP64_LOCAL.size + len(header) + 8 * done)
+            stream.write(data)
+            member[4] = zlib.crc32(data, member[4])
+        done += table.shape[0]
+    if done != rows:
+        raise ValueError(f"write_npz: {done} rows written, {rows} announced")
+    for key, at, _, size, crc in members:
+        stream.seek(at)
+        stream.write(_local_header(key, size, crc))
+    stream.seek(offset)
+    directory = b"".join(_central_header(key, size, crc, at) for key, at, _, size, crc in members)
+    stream.write(directory)
+    n = len(members)
+    stream.write(_ZIP64_END.pack(0x06064B50, 44, 45, 45, 0, 0, n, n, len(directory), offset))
+    stream.write(_ZIP64_LOCATOR.pack(0x07064B50, 0, offset + len(directory), 1))
+    stream.write(_END.pack(0x06054B50, 0, 0, 0xFFFF, 0xFFFF, 0xFFFFFFFF, 0xFFFFFFFF, 0))
+
+
+# Zip records (little-endian), as APPNOTE.TXT 6.3 sections 4.3.7, 4.3.12, 4.3.14-16, 4.5.3.
+_LOCAL = struct.Struct("<IHHHHHIIIHH")
+_ZIP64_LOCAL = struct.Struct("<HHQQ")
+_CENTRAL = struct.Struct("<IHHHHHHIIIHHHHHII")
+_ZIP64_CENTRAL = struct.Struct("<HHQQQ")
+_ZIP64_END = struct.Struct("<IQHHIIQQQQ")
+_ZIP64_LOCATOR = struct.Struct("<IIQI")
+_END = struct.Struct("<IHHHHIIH")
+_DOS_DATE = (1980 - 1980) << 9 | 1 << 5 | 1  # 1980-01-01 00:00: stable bytes, no timestamp
+
+
+def _local_header(key: bytes, size: int, crc: int) -> bytes:
+    fixed = _LOCAL.pack(0x04034B50, 45, 0, 0, 0, _DOS_DATE, crc, 0xFFFFFFFF, 0xFFFFFFFF,
+                        len(key), _ZIP64_LOCAL.size)  # fmt: skip
+    return fixed + key + _ZIP64_LOCAL.pack(0x0001, 16, size, size)
+
+
+def _central_header(key: bytes, size: int, crc: int, at: int) -> bytes:
+    fixed = _CENTRAL.pack(0x02014B50, 45, 45, 0, 0, 0, _DOS_DATE, crc, 0xFFFFFFFF, 0xFFFFFFFF,
+                          len(key), _ZIP64_CENTRAL.size, 0, 0, 0, 0, 0xFFFFFFFF)  # fmt: skip
+    return fixed + key + _ZIP64_CENTRAL.pack(0x0001, 24, size, size, at)
+
+
+def _npy_header(np, rows: int) -> bytes:
+    """The .npy version 1.0 header of a (rows,) little-endian float64 array."""
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buf, {"descr": "<f8", "fortran_order": False, "shape": (rows,)}
+    )
+    return buf.getvalue()
 
 
 def _npz_key(name: str) -> str:

@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  motionpath sample configs/slider-pan-tilt.yaml            # CSV to stdout\n"
         "  motionpath sample configs/robot-joints.yaml --rate 500 -o joints.npz\n"
         "  motionpath sample configs/pan-tilt-head.yaml --derivatives -o head.csv\n"
-        "  motionpath sample configs/crane-hermite.yaml --by arclength --step 0.005 -o every-5mm.csv\n"
+        "  motionpath sample configs/crane-hermite.yaml --by arclength --step 0.005 -o 5mm.csv\n"
         "  motionpath sample configs/crane-hermite.yaml --fastest --derivatives -o fastest.npz",
     )
     add_path_argument(p)
@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
                 meta.update(by="arclength", step=args.step, group=plan.group)
             write_json(out, names, tables(), meta)
         else:
-            write_npz(out, names, tables())
+            write_npz(out, names, tables(), total)
     if args.by == "arclength":
         import sys
 
