@@ -25,6 +25,9 @@ _DERIVATIVE_ROWS = {
 _SORTED_MIN = 2048
 #: Rows per Horner pass of the sorted evaluation: small enough to stay in the CPU's cache.
 _BLOCK = 16384
+#: Fewer sorted times per occupied segment than this on average: gather instead of a pass per
+#: segment (each pass costs a few numpy calls; measured break-even: about 100 times).
+_BLOCK_MIN_TIMES = 100
 
 
 class PiecewiseCubic:
@@ -80,6 +83,10 @@ class PiecewiseCubic:
         check_in_interval(t, self.interval)
         if t.size >= _SORTED_MIN and not np.any(t[1:] < t[:-1]):
             return self._evaluate_blocks(t, nu)
+        return self._gather(t, nu)
+
+    def _gather(self, t: np.ndarray, nu: int) -> np.ndarray:
+        """The nu-th derivative at checked times t (N,), each time's coefficients gathered."""
         k = self.segment_index(t)
         x = (t - self.breakpoints[k])[:, None]
         factors, rows = _DERIVATIVE_ROWS[nu]
@@ -97,8 +104,10 @@ class PiecewiseCubic:
         each block is one Horner pass with its segment's coefficients broadcast, no gather per
         time. Same values as calling the curve (to rounding), same refusal to extrapolate;
         unsorted times raise `InputError` (call the curve itself for those). `__call__` takes
-        this path by itself for long sorted inputs. The result is a transposed view of an
-        (axes, N) array (Fortran order); np.ascontiguousarray it where C order matters.
+        this path by itself for long sorted inputs. Where segments are dense (fewer than
+        `_BLOCK_MIN_TIMES` times per segment on average, e.g. a smoothed time law) a gather per
+        time is faster than a pass per segment and is taken instead. The result may be a
+        transposed view of an (axes, N) array; np.ascontiguousarray it where C order matters.
         """
         _check_nu(nu)
         t = np.asarray(time_s, dtype=float)
@@ -122,9 +131,12 @@ class PiecewiseCubic:
         edges = np.searchsorted(t, bp[1:-1], side="left")
         starts = np.concatenate([[0], edges])
         stops = np.concatenate([edges, [t.size]])
+        occupied = np.flatnonzero(stops > starts)
+        if occupied.size * _BLOCK_MIN_TIMES > t.size:
+            return self._gather(t, nu)
         work = np.empty((self.axes, t.size))
         x = np.empty(_BLOCK)
-        for k in np.flatnonzero(stops > starts):
+        for k in occupied:
             c = coeffs[:, k, :, None]  # (rows, axes, 1)
             for a in range(starts[k], stops[k], _BLOCK):  # blocks that stay in cache
                 b = min(a + _BLOCK, stops[k])
