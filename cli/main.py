@@ -19,6 +19,8 @@ COMMANDS = (
     ("sim", "sim"),
     ("plot", "plot"),
     ("demo", "demo"),
+    ("export", "export"),
+    ("import", "importfile"),
 )
 
 DESCRIPTION = """\

@@ -89,6 +89,7 @@ def _runs_a_device(cmd: str) -> bool:
     return (" stream " in f" {cmd} " and "--dry-run" not in cmd) or "--log run.csv" in cmd
 
 
+@pytest.mark.slow  # some 40 whole commands, plots and 1 kHz samples among them (~20 s)
 def test_each_command_without_a_device_runs_as_written(workdir):
     ran = 0
     for doc, line, cmd in COMMANDS + _help_examples():

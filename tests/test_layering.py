@@ -32,7 +32,9 @@ ROOMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "timing": ((*CORE, "splines", "sampling", "orientation", "curves"), ("numpy",)),
     "checks": (NUMERICS, ("numpy",)),
     # io knows the drivers' names (motionpath.devices.registry) to validate `driver:` at its line
-    "io": ((*CORE, "splines", "orientation", "devices.registry"), ("numpy", "yaml")),
+    "io": ((*CORE, "splines", "orientation", "devices.registry"), ("numpy", "yaml", "pygltflib")),
+    # interop evaluates a path (curves, time laws) into what io's interchange formats write
+    "interop": ((*NUMERICS, "io"), ("numpy",)),
     # devices start simulators as child processes (motionpath_simulators is only located)
     "devices": ((*NUMERICS, "devices"), ("numpy", "motionpath_simulators")),
     "devices.drivers": (
@@ -42,7 +44,7 @@ ROOMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "plotting": ((*NUMERICS, "io", "devices"), ("numpy", "matplotlib")),
 }
 #: packages that cost seconds or may be missing: never imported when a module is imported
-LAZY = {"serial", "dynamixel_sdk", "rtde_control", "rtde_receive", "matplotlib.pyplot"}
+LAZY = {"serial", "dynamixel_sdk", "rtde_control", "rtde_receive", "matplotlib.pyplot", "pygltflib"}
 
 
 def room_of(path: Path) -> str:

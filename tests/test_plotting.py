@@ -90,8 +90,17 @@ def _check_profile_data(fig, path, curve, rate_hz, channels=None) -> None:
         assert not _by_gid(fig, f"{name}:position")
 
 
+#: The examples plotted in the fast run (one of each kind: channels only, look-at, rotation
+#: groups, an approximating family); the slow run plots every one (each takes 1-8 s to render).
+FAST_PLOTS = ("pan-tilt-head", "orbit-look-at", "head-rotation", "crane-bspline")
+
+
 @pytest.mark.skipif(not EXAMPLES, reason="no example paths in configs/ yet")
-@pytest.mark.parametrize("config", EXAMPLES, ids=[c.stem for c in EXAMPLES])
+@pytest.mark.parametrize(
+    "config",
+    [pytest.param(c, marks=() if c.stem in FAST_PLOTS else pytest.mark.slow) for c in EXAMPLES],
+    ids=[c.stem for c in EXAMPLES],
+)
 def test_every_example_plots_without_warnings(config):
     from motionpath.checks.continuity import analyze_channels
 

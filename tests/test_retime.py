@@ -50,8 +50,9 @@ def ratios(path, curve, rate):
 
 
 def fine_ratio(path, curve):
-    """Worst ratio on the law's own fine times (16 per sample period, both sides of breakpoints)."""
-    times = _fine_times(curve.law.u_of_t, RATE)
+    """Worst ratio on times 4 times finer than the law's own fine times (64 per sample period,
+    both sides of breakpoints): a narrow peak between the law's own points is seen here."""
+    times = _fine_times(curve.law.u_of_t, 4 * RATE)
     worst = 0.0
     for i, ch in enumerate(path.channels):
         for nu, kind in ((1, "velocity"), (2, "acceleration"), (3, "jerk")):

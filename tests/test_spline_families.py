@@ -23,7 +23,8 @@ def test_the_table_is_the_list_of_families_in_order():
     assert tuple(FAMILY_RULES) == FAMILIES
     assert FAMILIES[:5] == ("natural", "hermite", "cardinal", "catmull-rom", "kochanek-bartels")
     for name, row in FAMILY_RULES.items():
-        assert (row.tangents is None) != (row.direct is None), name
+        builds = (row.tangents, row.direct, row.shaped)
+        assert sum(b is not None for b in builds) == 1, name
     assert FAMILY_RULES["linear"].tangents is None
     assert FAMILY_RULES["step"].tangents is None
 
@@ -95,5 +96,7 @@ def test_public_validation_of_keys_and_ends():
     check_ends("natural")
     with pytest.raises(InputError, match="`ends` must be one of"):
         check_ends("free")
-    with pytest.raises(InputError, match="unknown interpolation 'bspline'"):
-        build_curve("bspline", t, p)
+    with pytest.raises(InputError, match="unknown interpolation 'nurbs'"):
+        build_curve("nurbs", t, p)
+    with pytest.raises(InputError, match="`ends` can only be 'clamped'"):
+        build_curve("bspline", np.arange(5.0), np.zeros(5), ends="natural")

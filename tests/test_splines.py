@@ -275,8 +275,13 @@ def keys(draw, min_keys=2):
 
 
 @settings(max_examples=60, deadline=None)
-@given(keys(), st.sampled_from(FAMILIES), st.sampled_from(["natural", "clamped"]))
+@given(
+    keys(),
+    st.sampled_from([f for f in FAMILIES if f not in ("bspline", "beta-spline")]),
+    st.sampled_from(["natural", "clamped"]),
+)
 def test_every_family_passes_through_its_keys(k, family, ends):
+    """Every interpolating family (B- and beta-splines approximate: tests/test_bspline.py)."""
     t, p = k
     curve = build_curve(family, t, p, ends=ends, tension=0.3, bias=-0.2, continuity=0.1)
     scale = 1.0 + np.max(np.abs(p))

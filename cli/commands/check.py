@@ -68,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
             "rotations": [k.as_dict() for k in rot_knots],
             "limits": [r.as_dict() for r in limits],
         }
+        if report.curves.fits:
+            doc["bezier"] = bezier_representation(report.curves)
         if jumps is not None:
             doc["timing"] = {"mode": timed.mode, "interval_s": list(timed.interval)}
             doc["stream_jumps"] = [j.as_dict() for j in jumps]
@@ -78,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
         text = render_text(args.file, path, rate, knots, groups, limits, ok, oriented, rot_knots)
         if jumps is not None:
             text = _with_timing(text, timed, jumps, path)
+        if report.curves.fits:
+            text = _with_bezier(text, report.curves)
         if report.device is not None:
             text = text.replace(
                 f"checked at {rate:g} Hz",
@@ -88,6 +92,42 @@ def run(args: argparse.Namespace) -> int:
             text += f"\n  {r.describe()}"
         print(text)
     return 0 if ok else 1
+
+
+def bezier_representation(curves) -> list[dict]:
+    """Per bezier channel: the bound on |piecewise cubics - Bezier curve| (motionpath.splines.
+    bezier_fit), absolute and relative to the channel's range, and the pieces used."""
+    out = []
+    for ch, fit in zip(curves.path.channels, curves.fits, strict=True):
+        if fit is not None:
+            out.append(
+                {
+                    "channel": ch.name,
+                    "error_bound": fit.bound,
+                    "relative_to_range": fit.relative,
+                    "pieces": fit.pieces,
+                    "exact_segments": fit.exact_segments,
+                    "segments": int(fit.bezier.control.shape[0]),
+                    "ok": fit.ok,
+                }
+            )
+    return out
+
+
+def _with_bezier(text: str, curves) -> str:
+    """Insert the Bezier representation bounds before the limits section."""
+    units = {c.name: c.unit for c in curves.path.channels}
+    head = ["bezier channels (cubic pieces in time; bound on the error vs the Bezier curve)"]
+    for r in bezier_representation(curves):
+        head.append(
+            f"  {r['channel']}  error <= {r['error_bound']:.3g} {units[r['channel']]} "
+            f"({r['relative_to_range']:.2g} of its range; "
+            f"{'within' if r['ok'] else 'ABOVE'} 1e-9), {r['segments']} segments as "
+            f"{r['pieces']} pieces, {r['exact_segments']} exact"
+        )
+    marker = "limits (worst case of each)"
+    i = text.index(marker)
+    return text[:i] + "\n".join(head) + "\n\n" + text[i:]
 
 
 #: Stream jumps listed in the text report (the JSON report has all of them).

@@ -77,8 +77,14 @@ def _one_sided(curve: PiecewiseCubic, knot: int, closed: bool):
     return left, right
 
 
-def _knots(curve: PiecewiseCubic, closed: bool) -> range:
-    return range(0 if closed else 1, curve.segments)
+def _knots(curve: PiecewiseCubic, closed: bool, internal: np.ndarray | None = None) -> list[int]:
+    """Knot indices: every interior breakpoint (and a closed curve's seam) but those at the
+    `internal` times, which only subdivide a Bezier segment (`PathCurves.internal_s`)."""
+    knots = range(0 if closed else 1, curve.segments)
+    if internal is None or internal.size == 0:
+        return list(knots)
+    idx = np.arange(knots.start, knots.stop)
+    return [int(k) for k in idx[~np.isin(curve.breakpoints[idx], internal)]]
 
 
 def analyze_channels(curves: PathCurves) -> list[KnotReport]:
@@ -88,7 +94,7 @@ def analyze_channels(curves: PathCurves) -> list[KnotReport]:
     reports = []
     for ch, curve in zip(path.channels, curves.channels, strict=True):
         scale = _scales(curve, hi - lo)
-        for knot in _knots(curve, path.closed):
+        for knot in _knots(curve, path.closed, curves.internal_s((ch.name,))):
             left, right = _one_sided(curve, knot, path.closed)
             jumps = right - left
             cls = CLASSES[_class_of(jumps, scale, left, right) + 1]
@@ -121,7 +127,7 @@ def analyze_groups(curves: PathCurves) -> list[GroupKnotReport]:
     for name in path.groups:
         curve = curves.group(name)
         scale = _scales(curve, hi - lo)
-        for knot in _knots(curve, path.closed):
+        for knot in _knots(curve, path.closed, curves.internal_s(path.groups[name])):
             left, right = _one_sided(curve, knot, path.closed)
             order = _class_of(right - left, scale, left, right)
             reports.append(
@@ -150,5 +156,13 @@ def _geometric_class(left: np.ndarray, right: np.ndarray, order: int, scale: np.
         return "G0"
     kappa_l = (left[2] - np.dot(left[2], tan_l) * tan_l) / speed_l**2
     kappa_r = (right[2] - np.dot(right[2], tan_r) * tan_r) / speed_r**2
-    size = max(np.linalg.norm(kappa_l), np.linalg.norm(kappa_r), 1e-12)
+    # relative to the curvatures and to |acceleration| / speed^2, the scale of the rounding in
+    # kappa: two straight pieces meeting (both kappa ~ 0, a beta-spline's tension joint) are G2
+    size = max(
+        np.linalg.norm(kappa_l),
+        np.linalg.norm(kappa_r),
+        np.linalg.norm(left[2]) / speed_l**2,
+        np.linalg.norm(right[2]) / speed_r**2,
+        1e-12,
+    )
     return "G2" if np.linalg.norm(kappa_l - kappa_r) <= 1e-7 * size else "G1"

@@ -9,6 +9,7 @@ import numpy as np
 from motionpath.model.path import Channel, Path
 from motionpath.orientation.rotation_curve import build_rotation_curves
 from motionpath.splines import PiecewiseCubic, build_curve, stack_axes
+from motionpath.splines.bezier_fit import BezierFit, fit_bezier, merge_axes
 from motionpath.splines.interval import check_in_interval
 
 
@@ -19,6 +20,20 @@ class PathCurves:
     path: Path
     channels: tuple[PiecewiseCubic, ...]
     rotations: tuple = ()  # a RotationCurve per path.rotations
+    #: per channel its `BezierFit` (bezier channels: the representation and its error bound)
+    #: or None; empty when no channel is bezier
+    fits: tuple[BezierFit | None, ...] = ()
+
+    def internal_s(self, names: tuple[str, ...] | None = None) -> np.ndarray:
+        """Breakpoint times that only subdivide a Bezier segment (no knots: value and velocity
+        are continuous there by construction) of the named channels (default: all)."""
+        names = self.path.channel_names if names is None else names
+        found = [
+            f.internal_s
+            for f, n in zip(self.fits, self.path.channel_names, strict=False)
+            if f is not None and n in names
+        ]
+        return np.concatenate(found) if found else np.zeros(0)
 
     @property
     def interval(self) -> tuple[float, float]:
@@ -41,7 +56,10 @@ class PathCurves:
     def group(self, name: str) -> PiecewiseCubic:
         """One curve with the group's channels as axes (they share their breakpoints)."""
         idx = [self.path.index_of(n) for n in self.path.groups[name]]
-        return stack_axes([self.channels[i] for i in idx])
+        parts = [self.channels[i] for i in idx]
+        if any(not np.array_equal(c.breakpoints, parts[0].breakpoints) for c in parts):
+            return merge_axes(parts)  # Bezier channels subdivide on their own
+        return stack_axes(parts)
 
 
 def channel_curve(channel: Channel, interval: tuple[float, float], closed: bool) -> PiecewiseCubic:
@@ -63,6 +81,9 @@ def channel_curve(channel: Channel, interval: tuple[float, float], closed: bool)
         velocity_out=k.velocity_out[:, None],
         closed=closed,
         ends=interp.ends,
+        beta1=k.beta1,
+        beta2=k.beta2,
+        knots=interp.knots,
     )
     return extend_with_holds(curve, interval)
 
@@ -82,7 +103,23 @@ def extend_with_holds(curve: PiecewiseCubic, interval: tuple[float, float]) -> P
     return curve if bp is curve.breakpoints else PiecewiseCubic(bp, coeffs)
 
 
+def bezier_fit_of(channel: Channel, path: Path) -> BezierFit | None:
+    """A bezier channel's representation (`splines.bezier_fit`); None for other channels."""
+    k = channel.keys
+    if channel.interpolation.type != "bezier" or k.time_s.size < 2:
+        return None
+    return fit_bezier(k.time_s, k.values, channel.handles, path.fps or 1.0)
+
+
 def build_curves(path: Path) -> PathCurves:
     """Interpolate every channel of `path` with its own family and keys."""
-    curves = tuple(channel_curve(c, path.interval, path.closed) for c in path.channels)
-    return PathCurves(path, curves, build_rotation_curves(path))
+    fits = tuple(bezier_fit_of(c, path) for c in path.channels)
+    curves = tuple(
+        channel_curve(c, path.interval, path.closed)
+        if f is None
+        else extend_with_holds(f.curve, path.interval)
+        for c, f in zip(path.channels, fits, strict=True)
+    )
+    if all(f is None for f in fits):
+        fits = ()
+    return PathCurves(path, curves, build_rotation_curves(path), fits)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from motionpath.errors import PathFileError, SourceLocation
+from motionpath.io.bezier_handles import parse_key_handles, with_handles
 from motionpath.io.rotationfile import declare as declare_orientation
 from motionpath.io.schema import (
     KEYFRAME_KEYS,
@@ -20,6 +21,7 @@ from motionpath.io.schema import (
     MAX_SAMPLES,
     MAX_TIME_S,
     MIN_KEY_GAP_S,
+    beta_number,
     check_keys,
     kind_of,
     number,
@@ -192,6 +194,7 @@ def path_from_data(root: Any, file: str) -> Path:
     times: list[float] = []
     labels: list[str | None] = []
     rows: dict[str, list[tuple]] = {n: [] for n in names}
+    handle_rows: dict[tuple[str, int], tuple] = {}
     for i, kf in enumerate(kfs):
         where = kfs.item_locs[i]
         kf = require_map(kf, where, f"keyframe {i}")
@@ -228,6 +231,9 @@ def path_from_data(root: Any, file: str) -> Path:
             if k in kf
         }
         tangents = _tangents(kf, i, keyed, interp_of)
+        for n, spec in parse_key_handles(kf, i, keyed, interp_of, fps).items():
+            handle_rows[n, i] = spec  # bezier handles (io/bezier_handles.py)
+        betas = _betas(kf, i, keyed, interp_of)
         for n in keyed:
             value = number(kf, n, f"keyframe {i} value of {n!r}")
             v_in, v_out = tangents.get(n, (math.nan, math.nan))
@@ -242,6 +248,8 @@ def path_from_data(root: Any, file: str) -> Path:
                     v_in,
                     v_out,
                     i,
+                    betas.get("beta1", interp.beta1),
+                    betas.get("beta2", interp.beta2),
                 )
             )
     built = []
@@ -253,8 +261,10 @@ def path_from_data(root: Any, file: str) -> Path:
         cols = [np.array(c, dtype=float) for c in zip(*rows[ch_name], strict=True)]
         if wrap is not None:  # keys go the shorter way round: 350 -> 10 deg is +20 deg
             cols[1] = unwrap_keys(cols[1], wrap)
-        keys = ChannelKeys(*cols[:7], keyframe=cols[7].astype(int))
+        keys = ChannelKeys(*cols[:7], keyframe=cols[7].astype(int), beta1=cols[8], beta2=cols[9])
+        _check_control_points(ch_name, interp, keys, closed, root)
         built.append(Channel(ch_name, unit, limits, interp, keys, wrap))
+    built = [with_handles(c, handle_rows, closed, root) for c in built]
     key_times = np.array(times)
     if closed:
         _check_closed(built, kfs, len(times))
@@ -285,6 +295,38 @@ def _locations(root: YMap) -> dict[str, SourceLocation]:
         if isinstance(m, YMap):
             locs.update({f"{section}.{k}": m.key_locs[k] for k in m})
     return locs
+
+
+def _betas(kf: YMap, i: int, keyed: list[str], interp_of: dict) -> dict[str, float]:
+    """A keyframe's own beta-spline bias `beta1` and tension `beta2` (for its beta-spline
+    channels; refused when it keys none)."""
+    out = {}
+    for key in ("beta1", "beta2"):
+        if key in kf:
+            out[key] = beta_number(kf, key, f"keyframe {i}")
+            if not any(interp_of[n].type == "beta-spline" for n in keyed):
+                raise PathFileError(
+                    f"keyframe {i} {key}: no channel keyed here uses beta-spline interpolation "
+                    f"({', '.join(f'{n!r} is {interp_of[n].type}' for n in keyed) or 'none'})",
+                    kf.key_locs[key],
+                )
+    return out
+
+
+def _check_control_points(
+    name: str, interp: Interpolation, keys: ChannelKeys, closed: bool, root: YMap
+) -> None:
+    """A B-spline or beta-spline channel has enough keys (control points) for its cubics."""
+    least = {"bspline": 4, "beta-spline": 4 if closed else 3}.get(interp.type)
+    count = keys.time_s.size
+    if least is None or count >= least:
+        return
+    shape = "closed" if closed else "clamped"
+    raise PathFileError(
+        f"channel {name!r}: a {shape} cubic {interp.type} needs at least {least} control points "
+        f"(keyframes keying it{', the last closing the loop' if closed else ''}), got {count}",
+        root["channels"].key_locs[name],
+    )
 
 
 def _tangents(kf: YMap, i: int, keyed: list[str], interp_of: dict) -> dict[str, tuple]:
@@ -366,6 +408,13 @@ def _groups(root: YMap, channels: list[Channel]) -> dict[str, tuple[str, ...]]:
                     f"group {gname!r}: {m!r} uses {ch.interpolation.type} interpolation but "
                     f"{members[0]!r} uses {first.interpolation.type}; one curve needs one "
                     "interpolation",
+                    members.item_locs[j],
+                )
+            if ch.interpolation.knots != first.interpolation.knots:
+                raise PathFileError(
+                    f"group {gname!r}: {m!r} has knots {ch.interpolation.knots} but "
+                    f"{members[0]!r} has {first.interpolation.knots}; one curve needs one "
+                    "knot vector",
                     members.item_locs[j],
                 )
         out[str(gname)] = tuple(members)

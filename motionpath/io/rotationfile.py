@@ -37,7 +37,7 @@ from motionpath.model.rotation import (
     RotationLimits,
 )
 from motionpath.orientation import (
-    FAMILIES,
+    ROTATION_FAMILIES,
     quat_from_euler,
     quat_from_pan_tilt_roll,
     quat_from_rotvec,
@@ -189,7 +189,7 @@ def _head(name: str, spec: Any, at: SourceLocation, where: SourceLocation) -> _G
         m,
         DEFAULT_INTERPOLATION,
         f"{what} interpolation",
-        FAMILIES,
+        ROTATION_FAMILIES,
         unknown="rotation interpolation",
         tcb_family="kochanek-bartels",
     )
@@ -200,7 +200,43 @@ def _head(name: str, spec: Any, at: SourceLocation, where: SourceLocation) -> _G
         limits = RotationLimits(
             **{k: number(lm, k, f"{what} {k} limit", positive=True) for k in lm}
         )
+    if interp.type == "hermite" and form.kind != "quaternion":
+        raise PathFileError(
+            f"{what}: `type: hermite` interpolates the quaternion's components (glTF's "
+            f"CUBICSPLINE) and needs `form: quaternion`, not {form}",
+            m.at("interpolation"),
+        )
     return _GroupHead(name, where, form, degrees, interp, output, limits)
+
+
+#: The keys of a rotation key written as a mapping (family hermite): the quaternion and its
+#: component tangents per second, arriving (`in`), leaving (`out`) or both (`tangent`).
+HERMITE_KEY_KEYS = ("value", "in", "out", "tangent")
+
+
+def _hermite_key(h: _GroupHead, kf: YMap, what: str) -> tuple[Any, SourceLocation, list]:
+    """A key of a hermite rotation: a list (the quaternion; Catmull-Rom tangents) or a mapping
+    {value: [x, y, z, w], in: [...], out: [...]} / {value, tangent}. -> (value, where, tangents)"""
+    spec = kf[h.name]
+    nan = np.full(4, np.nan)
+    if not isinstance(spec, YMap):
+        return spec, kf.at(h.name), [nan, nan]
+    if h.interpolation.type != "hermite":
+        raise PathFileError(
+            f"{what}: a key with tangents needs `interpolation: {{type: hermite}}`", kf.at(h.name)
+        )
+    check_keys(spec, HERMITE_KEY_KEYS, what)
+    if "value" not in spec:
+        raise PathFileError(f"{what} needs `value: [x, y, z, w]`", spec.loc)
+    if "tangent" in spec and ("in" in spec or "out" in spec):
+        raise PathFileError(
+            f"{what}: give `tangent:` or `in:`/`out:`, not both", spec.at("tangent")
+        )
+    tangents = [nan, nan]
+    for side, key in ((0, "in"), (1, "out"), (0, "tangent"), (1, "tangent")):
+        if key in spec:
+            tangents[side] = _vector(spec[key], spec.at(key), 4, f"{what} {key}")
+    return spec["value"], spec.at("value"), tangents
 
 
 def _build_group(h: _GroupHead, kfs: YList, times: list[float], closed: bool) -> RotationGroup:
@@ -210,15 +246,16 @@ def _build_group(h: _GroupHead, kfs: YList, times: list[float], closed: bool) ->
         if h.name not in kf:
             continue
         what = f"keyframe {i} {h.name!r} ({h.form})"
-        values = _vector(kf[h.name], kf.at(h.name), width, what)
+        spec, at, tangents = _hermite_key(h, kf, what)
+        values = _vector(spec, at, width, what)
         if h.form.kind == "quaternion" and np.linalg.norm(values) < 1e-9:
-            raise PathFileError(f"{what}: a zero quaternion is no rotation", kf.at(h.name))
+            raise PathFileError(f"{what}: a zero quaternion is no rotation", at)
         kb = h.interpolation.type == "kochanek-bartels"  # per-key t/c/b only apply to KB
         tcb = [
             float(kf[k]) if kb and k in kf else getattr(h.interpolation, k)
             for k in ("tension", "continuity", "bias")
         ]
-        rows.append((times[i], values, *tcb, i))
+        rows.append((times[i], values, *tcb, i, *tangents))
     if not rows:
         raise PathFileError(f"rotation {h.name!r} is never keyed", h.where)
     written = np.array([r[1] for r in rows])
@@ -231,6 +268,14 @@ def _build_group(h: _GroupHead, kfs: YList, times: list[float], closed: bool) ->
         bias=np.array([r[4] for r in rows]),
         keyframe=np.array([r[5] for r in rows], dtype=int),
         written=written,
+        **(
+            {
+                "velocity_in": np.array([r[6] for r in rows]),
+                "velocity_out": np.array([r[7] for r in rows]),
+            }
+            if h.interpolation.type == "hermite"
+            else {}
+        ),
     )
     last_loc = kfs.item_locs[rows[-1][5]]
     if closed:

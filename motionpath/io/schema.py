@@ -12,6 +12,8 @@ from motionpath.io.yaml_source import YList, YMap
 from motionpath.model.limits import KINDS, Limits
 from motionpath.model.path import Interpolation
 from motionpath.model.timing import MAX_RATE_HZ, MAX_SAMPLES  # noqa: F401 (re-read by the readers)
+from motionpath.splines.bspline import KNOT_RULES
+from motionpath.splines.families import APPROXIMATING
 from motionpath.splines.tangents import ENDS
 
 #: Keyframe fields that are not channel names.
@@ -25,8 +27,25 @@ KEYFRAME_KEYS = (
     "tangent",
     "in_tangent",
     "out_tangent",
+    "beta1",
+    "beta2",
+    "handles",
 )
-INTERPOLATION_KEYS = ("type", "tension", "continuity", "bias", "ends")
+INTERPOLATION_KEYS = (
+    *("type", "tension", "continuity", "bias", "ends", "beta1", "beta2", "knots"),
+    "handles",
+)
+#: Bounds of the beta-spline's bias beta1 (> 0; 1 is none) and tension beta2 (>= 0; 0 is none):
+#: beyond them a segment's inner control points crowd its joint to within 1e-9 of its leg.
+BETA1_RANGE = (1e-3, 1e3)
+BETA2_RANGE = (0.0, 1e6)
+
+
+def beta_number(m: YMap, key: str, what: str) -> float:
+    """A beta-spline parameter m[key] ("beta1" or "beta2") within its range."""
+    lo, hi = BETA1_RANGE if key == "beta1" else BETA2_RANGE
+    return number(m, key, f"{what} {key}", lo=lo, hi=hi)
+
 
 # Bounds on the numbers of path and device files: beyond them a number overflows, loses its
 # precision in the conversions (cubic coefficients, time steps, device units) or asks for more
@@ -205,6 +224,34 @@ def parse_interpolation(
                 f"ends must be one of {', '.join(ENDS)}, got {m['ends']!r}", m.at("ends")
             )
         fields["ends"] = m["ends"]
+        if fields["type"] in APPROXIMATING and fields["ends"] != "clamped":
+            raise PathFileError(
+                f"{what}: {fields['type']} curves start at their first control point and end at "
+                "their last; `ends` can only be clamped (use `closed: true` for a loop)",
+                m.at("ends"),
+            )
+    for key in ("beta1", "beta2"):
+        if key in m:
+            fields[key] = beta_number(m, key, what)
+            if fields["type"] != "beta-spline":
+                raise PathFileError(
+                    f"{what}: {key} needs `type: beta-spline`, not {fields['type']}", m.at(key)
+                )
+    if "knots" in m:
+        if m["knots"] not in KNOT_RULES:
+            raise PathFileError(
+                f"knots must be one of {', '.join(KNOT_RULES)}, got {kind_of(m['knots'])}",
+                m.at("knots"),
+            )
+        if fields["type"] != "bspline":
+            raise PathFileError(
+                f"{what}: knots needs `type: bspline`, not {fields['type']}", m.at("knots")
+            )
+        fields["knots"] = m["knots"]
+    if "handles" in m:  # bezier: the default handle type (io/bezier_handles.py)
+        from motionpath.io.bezier_handles import check_default_type
+
+        fields["handles"] = check_default_type(m, what, fields["type"])
     return Interpolation(**fields)
 
 

@@ -23,6 +23,7 @@ class Interpolation:
     continuity: float = 0.0
     bias: float = 0.0
     ends: str = "clamped"
+    handles: str = "auto-clamped"  # bezier: the handle type of keys that name none
     beta1: float = 1.0
     beta2: float = 0.0
     knots: str = "keyframes"
@@ -61,6 +62,7 @@ class Channel:
     interpolation: Interpolation
     keys: ChannelKeys
     wrap_period: float | None = None  # `wrap:` keys were unwrapped with this period
+    handles: Any = None  # bezier: a model.bezier.BezierHandles of the keys
 
     @property
     def moves(self) -> bool:

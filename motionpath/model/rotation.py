@@ -8,7 +8,7 @@ parser is `motionpath.io.rotationfile`, the curves `motionpath.orientation.rotat
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -60,7 +60,9 @@ class RotationLimits:
 @dataclass(frozen=True, eq=False)
 class RotationKeys(ArrayRecord):
     """Keys (K,): times, unit quaternions (K, 4) scalar-last, per-key t/c/b, the keyframe index
-    of each key, and the values as written (K, form width)."""
+    of each key, and the values as written (K, form width). Family `hermite` (quaternion form):
+    velocity_in/velocity_out (K, 4), the quaternion components' tangents per second (NaN where
+    not given); empty (0, 4) otherwise."""
 
     time_s: np.ndarray
     quats: np.ndarray
@@ -69,6 +71,8 @@ class RotationKeys(ArrayRecord):
     bias: np.ndarray
     keyframe: np.ndarray
     written: np.ndarray
+    velocity_in: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    velocity_out: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,13 +21,20 @@ from motionpath.orientation.conversions import (
 )
 from motionpath.orientation.interpolate import FAMILIES, FRAMES, OrientationCurve
 from motionpath.orientation.lookat import LookAtAngles, look_at
+from motionpath.orientation.quat_hermite import KEY_FAMILIES, QuaternionKeyCurve
 from motionpath.orientation.wrap import unwrap_keys, wrap_deg
+
+#: Every rotation family a rotation group may use: on the sphere (`OrientationCurve`, FAMILIES)
+#: and on the quaternion's components as glTF defines them (`QuaternionKeyCurve`: hermite, step).
+ROTATION_FAMILIES = (*FAMILIES, *KEY_FAMILIES)
 
 __all__ = [
     "FAMILIES",
     "FRAMES",
     "LookAtAngles",
     "OrientationCurve",
+    "QuaternionKeyCurve",
+    "ROTATION_FAMILIES",
     "camera_view_axis",
     "check_euler_seq",
     "euler_from_quat",

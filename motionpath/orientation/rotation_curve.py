@@ -18,7 +18,9 @@ import numpy as np
 
 from motionpath.model.rotation import RotationForm, RotationGroup
 from motionpath.orientation import (
+    KEY_FAMILIES,
     OrientationCurve,
+    QuaternionKeyCurve,
     euler_from_quat,
     pan_tilt_roll_from_quat,
     rotvec_from_quat,
@@ -28,10 +30,21 @@ from motionpath.splines.interval import check_in_interval
 GRID_PER_INTERVAL = 256
 
 
-def key_curve(group: RotationGroup, closed: bool) -> OrientationCurve:
+def key_curve(group: RotationGroup, closed: bool) -> OrientationCurve | QuaternionKeyCurve:
     """The orientation curve through a rotation group's keys (2 or more) as its interpolation
     says, over the keys' own interval; raises what `OrientationCurve` refuses."""
     k, interp = group.keys, group.interpolation
+    if interp.type in KEY_FAMILIES:  # on the components as written (glTF's CUBICSPLINE, STEP)
+        given = k.velocity_in.shape[0] == k.time_s.size
+        return QuaternionKeyCurve(
+            k.time_s,
+            k.written if group.form.kind == "quaternion" else k.quats,
+            interp.type,
+            velocity_in=k.velocity_in if given else None,
+            velocity_out=k.velocity_out if given else None,
+            closed=closed,
+            ends=interp.ends,
+        )
     return OrientationCurve(
         k.time_s,
         k.quats,

@@ -7,7 +7,9 @@ As in Matthias Geier's `splines`, a family is nothing but the rule that computes
 takes them. The natural cubic is a tangent rule too: its key velocities come from one
 tridiagonal solve (so the curve is C2) and are the same on both sides of a key. `linear` and
 `step` are no tangent rules (a step jumps, a polyline has no tangent at its keys): they build
-their `PiecewiseCubic` directly and stand in the same table as such. Adding a family is adding
+their `PiecewiseCubic` directly and stand in the same table as such; so do the approximating
+`bspline` and `beta-spline` (`shaped`: a direct build that reads the options; their keys are
+control points, see `splines.bspline` and `splines.beta`). Adding a family is adding
 a row to `FAMILY_RULES`.
 """
 
@@ -19,6 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from motionpath.errors import InputError
+from motionpath.splines.beta import beta_spline_curve
+from motionpath.splines.bezier_fit import fit_bezier, merge_axes
+from motionpath.splines.bspline import bspline_curve
 from motionpath.splines.hermite import hermite_curve
 from motionpath.splines.piecewise import PiecewiseCubic
 from motionpath.splines.tangents import (
@@ -47,6 +52,15 @@ class FamilyOptions:
     velocity_out: np.ndarray | None = None
     closed: bool = False
     ends: str = "clamped"
+    # approximating families (their keys are control points): beta-spline bias beta1 > 0 and
+    # tension beta2 >= 0, per key (K,) or scalars; B-spline knot rule (`bspline.KNOT_RULES`)
+    beta1: np.ndarray | float = 1.0
+    beta2: np.ndarray | float = 0.0
+    knots: str = "keyframes"
+    # bezier: `model.bezier.BezierHandles` of the keys (None: auto-clamped everywhere), one per
+    # axis in a list when there are several axes; the frame rate aligned handles measure in
+    handles: object | None = None
+    frames_per_s: float = 1.0
 
 
 #: A tangent rule: (time_s (K,), values (K, axes), options) -> (velocity_out, velocity_in).
@@ -60,9 +74,13 @@ class Family:
 
     tangents: TangentRule | None = None
     direct: Callable[[np.ndarray, np.ndarray], PiecewiseCubic] | None = None
+    #: a direct build that reads the options too (the approximating B- and beta-splines)
+    shaped: Callable[[np.ndarray, np.ndarray, FamilyOptions], PiecewiseCubic] | None = None
 
     def build(self, time_s: np.ndarray, values: np.ndarray, options: FamilyOptions):
         """The curve through checked keys time_s (K,), values (K, axes)."""
+        if self.shaped is not None:
+            return self.shaped(time_s, values, options)
         if self.tangents is None:
             return self.direct(time_s, values)
         velocity_out, velocity_in = self.tangents(time_s, values, options)
@@ -113,6 +131,25 @@ def _step(t: np.ndarray, p: np.ndarray) -> PiecewiseCubic:
     return PiecewiseCubic(bp, np.stack([zeros, zeros, zeros, p]))
 
 
+def _bspline(t: np.ndarray, p: np.ndarray, o: FamilyOptions) -> PiecewiseCubic:
+    """Keys are control points; knots from their times (`bspline.keyframe_knots`)."""
+    return bspline_curve(t, p, o.closed, o.knots)
+
+
+def _beta_spline(t: np.ndarray, p: np.ndarray, o: FamilyOptions) -> PiecewiseCubic:
+    """Keys are control points; segment i over [t_i, t_i+1] (`beta.beta_spline_curve`)."""
+    return beta_spline_curve(t, p, o.beta1, o.beta2, o.closed)
+
+
+def _bezier(t: np.ndarray, p: np.ndarray, o: FamilyOptions) -> PiecewiseCubic:
+    """Blender-style Bezier keys with handles, as Hermite pieces (`bezier_fit.fit_bezier`)."""
+    if o.closed:
+        raise InputError("bezier interpolation makes open curves only")
+    handles = o.handles if isinstance(o.handles, list) else [o.handles] * p.shape[1]
+    fits = [fit_bezier(t, p[:, a], handles[a], o.frames_per_s) for a in range(p.shape[1])]
+    return merge_axes([f.curve for f in fits])
+
+
 #: Family name -> its row (do not modify at run time). The order is that of `FAMILIES`.
 FAMILY_RULES: dict[str, Family] = {
     "natural": Family(tangents=_natural),
@@ -122,9 +159,15 @@ FAMILY_RULES: dict[str, Family] = {
     "kochanek-bartels": Family(tangents=_kochanek_bartels),
     "linear": Family(direct=_linear),
     "step": Family(direct=_step),
+    "bspline": Family(shaped=_bspline),
+    "beta-spline": Family(shaped=_beta_spline),
+    "bezier": Family(shaped=_bezier),
 }
 
 FAMILIES = tuple(FAMILY_RULES)
+#: The approximating families: their keys are control points the curve need not pass through;
+#: they start and end on their first and last key (`ends` can only be "clamped") or loop.
+APPROXIMATING = ("bspline", "beta-spline")
 
 
 def build_curve(
@@ -139,16 +182,33 @@ def build_curve(
     velocity_out: np.ndarray | None = None,
     closed: bool = False,
     ends: str = "clamped",
+    beta1: np.ndarray | float = 1.0,
+    beta2: np.ndarray | float = 0.0,
+    knots: str = "keyframes",
+    handles: object | None = None,
+    frames_per_s: float = 1.0,
 ) -> PiecewiseCubic:
     """Interpolate keys time_s (K,), values (K, axes) with one family.
 
     tension/continuity/bias are per key (K,) or scalars; cardinal uses tension only and
     Catmull-Rom none. Hermite takes velocity_in/velocity_out (K, axes) in unit/s, NaN where
     not given (those fall back to the Catmull-Rom velocity). At least 2 keys (3 if closed);
-    a single key is the caller's to hold constant.
+    a single key is the caller's to hold constant. `bspline` and `beta-spline` approximate:
+    their keys are control points (at least 4 for a B-spline, 3 for a beta-spline; one more
+    when closed); beta1/beta2 per key or scalars, knots one of `bspline.KNOT_RULES`.
+    `bezier` takes `handles` (`model.bezier.BezierHandles`, or a list of them per axis; None:
+    auto-clamped) and `frames_per_s` (see `bezier_keys.handle_positions`); open curves only.
     """
     if family not in FAMILIES:
         raise InputError(f"unknown interpolation {family!r}; known: {', '.join(FAMILIES)}")
     t, p = check_keys(time_s, values, closed)
-    options = FamilyOptions(tension, continuity, bias, velocity_in, velocity_out, closed, ends)
+    if family in APPROXIMATING and ends != "clamped":
+        raise InputError(
+            f"{family} curves start and end on their first and last control point: "
+            f"`ends` can only be 'clamped', got {ends!r}"
+        )
+    options = FamilyOptions(
+        tension, continuity, bias, velocity_in, velocity_out, closed, ends, beta1, beta2, knots,
+        handles=handles, frames_per_s=frames_per_s,
+    )  # fmt: skip
     return FAMILY_RULES[family].build(t, p, options)
