@@ -10,6 +10,8 @@ import io
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from motionpath.devices.drivers.loopback import LoopbackDevice
 from motionpath.devices.log import StreamLog
@@ -170,8 +172,10 @@ def test_a_device_that_moves_when_opened_is_checked_before_opening(tmp_path):
     status, _, err = main_cli("stream", CONFIGS / "pan-tilt-head.yaml", "--device", device,
                               "--dry-run")  # fmt: skip
     assert status == 1
-    assert "pan: opening the device drives it to 89 deg (settings.start), outside its device " \
+    assert (
+        "pan: opening the device drives it to 89 deg (settings.start), outside its device "
         "limits [-88, 88] deg; nothing was moved" in err
+    )
 
 
 @pytest.mark.parametrize("text", ['"false"', "false", "0", '"0"'])
@@ -225,3 +229,48 @@ def test_a_servo_range_is_a_device_limit_before_anything_opens(tmp_path):
     )  # fmt: skip
     status, out, _ = main_cli("check", path, "--device", device)
     assert status == 1 and "pan position +200 deg is outside the device limit" in out
+
+
+def _goals_in_force(device) -> tuple[np.ndarray, np.ndarray]:
+    """The goal the device holds at each period slot (the last one it received), (S, C), and
+    the slot numbers in which it received one."""
+    sent = np.array(device.sent)
+    slots = np.floor((np.array(device.send_times) - device.send_times[0]) / PERIOD_S + 0.25)
+    held = sent[np.searchsorted(slots, np.arange(slots[-1] + 1), side="right") - 1]
+    return held, slots.astype(int)
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    stalls=st.lists(
+        st.tuples(st.integers(80, 480), st.floats(1.5, 40.0)),
+        min_size=1,
+        max_size=3,
+        unique_by=lambda s: s[0] // 40,
+    )
+)
+def test_after_any_stall_the_goals_sent_keep_the_limits(stalls):
+    """Stalls of 1.5 to 40 periods injected through the clock: the path is held and rejoined,
+    and the goals in force at every period, outside the stalls themselves, keep every velocity
+    and acceleration limit as finite differences (what the device is asked to do)."""
+    _, config, plan = make()
+    config = dataclasses.replace(config, max_missed_fraction=0.5)
+    clock = ManualClock()
+    device = StallingDevice(config, clock, {}, {k: n * PERIOD_S for k, n in stalls})
+    result = Streamer(device, config, plan, clock=clock).run()
+    assert result.outcome == "completed"
+    assert result.stats.rejoins >= 1 and result.stats.skipped >= 1
+    held, slots = _goals_in_force(device)
+    # a slot without a send is a stall (the machine held its goal): the finite differences
+    # that reach into one are the stall's own, which nothing sent can undo
+    quiet = np.setdiff1d(np.arange(held.shape[0]), slots)
+    for nu, kind in ((1, "velocity"), (2, "acceleration")):
+        d = np.abs(np.diff(held, nu, axis=0)) / PERIOD_S**nu  # row i spans slots i..i+nu
+        spans_stall = np.zeros(d.shape[0], bool)
+        for q in quiet:
+            spans_stall[max(0, q - nu) : q] = True  # differences ending in a quiet slot
+        for c, lim in enumerate(plan.limits):
+            bound = getattr(lim, kind)
+            if bound is not None:
+                worst = d[~spans_stall, c].max()
+                assert worst <= bound * (1 + 1e-9), (kind, lim.channel, worst, bound)

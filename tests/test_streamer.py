@@ -224,17 +224,30 @@ def test_every_sample_goes_out_on_its_absolute_deadline() -> None:
     assert device.stopped_with is StopMode.HOLD and not device.is_open
 
 
-def test_a_late_cycle_skips_ahead_without_a_burst() -> None:
+def test_a_late_cycle_rejoins_the_path_without_a_burst_or_a_jump() -> None:
     _, config, plan = make()
     clock = ManualClock()
     # send 40 takes 3.5 periods: the next wake-up is past the deadlines of two more samples,
-    # which are skipped, not sent in a rush; send 90 takes 1.6: the next one goes 0.6 late
+    # which are neither sent in a rush nor skipped over: the path is held and ramped back into;
+    # send 90 (in the ramp) takes 1.6: the next one goes 0.6 late
     device = SlowDevice(config, clock, {40: 3.5 * PERIOD_S, 90: 1.6 * PERIOD_S})
     result = Streamer(device, config, plan, clock=clock).run()
     st_ = result.stats
-    assert st_.skipped == 2
-    assert st_.late == 2
+    assert st_.skipped == 2 and st_.rejoins == 1 and st_.rejoin_behind_s > 0
+    assert st_.late == 1
     assert st_.missed_deadlines == st_.late + st_.skipped
+    assert result.outcome == "completed"
+    # the goals in force at each period (held through the slow sends) keep the limits, from
+    # the stall on, as finite differences at the period
+    sent = np.array(device.sent)
+    slots = np.floor((np.array(device.send_times) - device.send_times[0]) / PERIOD_S + 0.25)
+    held = sent[np.searchsorted(slots, np.arange(slots[-1] + 1), side="right") - 1]
+    stalled = int(slots[40])  # the first slot after send 40 held it: the stall itself
+    for nu, kind in ((1, "velocity"), (2, "acceleration")):
+        d = np.abs(np.diff(held[stalled + 3 :], nu, axis=0)) / PERIOD_S**nu
+        for c, lim in enumerate(plan.limits):
+            bound = getattr(lim, kind)
+            assert bound is None or d[:, c].max() <= bound * (1 + 1e-9), (kind, c)
     t = np.array(device.send_times)
     t0 = t[0]
     slots = np.floor((t - t0) / PERIOD_S + 0.25).astype(int)

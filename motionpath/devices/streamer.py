@@ -37,6 +37,7 @@ from motionpath.devices.base import Device, TransientDeviceError
 from motionpath.devices.lifecycle import DeviceRun, PlanRunner
 from motionpath.devices.log import StreamLog
 from motionpath.devices.pacing import Clock, MonotonicClock, Pacer
+from motionpath.devices.rejoin import plan_rejoin
 from motionpath.devices.safety import check_position, plan_move, plan_stop
 from motionpath.errors import DeviceError, InputError, LimitExceededError
 from motionpath.model.device import DeviceConfig
@@ -136,6 +137,8 @@ class StreamStats:
     send_time_s: list[float] = field(default_factory=list)
     planned_s: list[float] = field(default_factory=list)
     max_following_error: float = 0.0
+    rejoins: int = 0  # stalls after which the path was held and ramped back into
+    rejoin_behind_s: float = 0.0  # how much later the path ran for the ramps (besides stalls)
 
     @property
     def missed_deadlines(self) -> int:
@@ -185,6 +188,8 @@ class StreamStats:
             "read_p99_ms": 1e3 * pct(read, 99),
             "read_max_ms": 1e3 * float(read.max()) if read.size else 0.0,
             "max_following_error": self.max_following_error,
+            "rejoins": self.rejoins,
+            "rejoin_behind_ms": 1e3 * self.rejoin_behind_s,
         }
 
 
@@ -442,6 +447,7 @@ class Streamer(PlanRunner):
         pipelined = bool(every) and self.device.pipelined_feedback
         idle = self._collect if pipelined else None
         k = 0
+        pos_s = np.where(samples >= 0, samples, np.nan).astype(float)  # path position per row
         work_began = self.clock.now()
         while k < n:
             work_s = self.clock.now() - work_began
@@ -450,8 +456,13 @@ class Streamer(PlanRunner):
             due = self.pacer.due_index(offsets, k, now)
             skipped = due - k
             self.stats.skipped += skipped
-            if skipped and samples[k] >= 0:
+            if skipped and np.isfinite(pos_s[k]):  # on the path: hold the timeline, ramp back
                 self._check_losses()
+                self._missed(skipped, False, work_s)
+                grid_s = self.pacer.t0 + float(offsets[due])  # keep the deadlines' grid
+                rows, offsets, samples, pos_s = self._rejoin(pos_s, k, grid_s)
+                n, k = rows.shape[0], 0
+                continue
             k = due
             lateness = now - (self.pacer.t0 + offsets[k])
             late = bool(lateness > self.late_tolerance_s)
@@ -481,6 +492,27 @@ class Streamer(PlanRunner):
             return  # stopped early
         # keep the timebase continuous: the next segment starts one period after this one
         self.pacer.restart(self.pacer.t0 + float(offsets[-1]) + self.period_s)
+
+    def _rejoin(self, pos_s: np.ndarray, k: int, grid_s: float):
+        """After a stall made rows k.. late, the machine holds the goal before row k: ramp back
+        onto the path from there within the limits (`motionpath.devices.rejoin`) instead of
+        jumping to the row due now. pos_s: each row's path position in samples (NaN: not the
+        path). Returns the new (rows, offsets, samples, pos_s), the first row one period after
+        grid_s (the deadline just passed, so the deadlines stay on their grid)."""
+        held_s = pos_s[k - 1] if k > 0 and np.isfinite(pos_s[k - 1]) else pos_s[k]
+        rej = plan_rejoin(self.plan.positions, float(held_s), self.limits, self.period_s)
+        st = self.stats
+        st.rejoins += 1
+        st.rejoin_behind_s += rej.behind_s
+        self._event(
+            f"rejoin: the machine held sample {held_s:.6g} while the timeline ran on; ramped back "
+            f"onto the path in {rej.ramp} cycles within the limits; the rest of the path runs "
+            f"{1e3 * rej.behind_s:.1f} ms later than planned besides the stall"
+        )
+        whole = np.abs(rej.s - np.round(rej.s)) < 1e-9
+        samples = np.where(whole, np.round(rej.s), -1).astype(int)
+        self.pacer.restart(grid_s)
+        return rej.rows, np.arange(1, rej.rows.shape[0] + 1) * self.period_s, samples, rej.s
 
     def _missed(self, skipped: int, late: bool, work_s: float) -> None:
         """Count a missed deadline by its cause and log it: a stall of the process seen by the
