@@ -11,6 +11,7 @@ import numpy as np
 from motionpath.curves.build import PathCurves
 from motionpath.model.record import DictRecord
 from motionpath.splines import PiecewiseCubic
+from motionpath.splines.rational import RationalCurve
 
 #: A jump counts as zero below this fraction of the derivative's scale.
 RELATIVE_TOLERANCE = 1e-8
@@ -46,8 +47,8 @@ class GroupKnotReport(DictRecord):
 
 def _scales(curve: PiecewiseCubic, duration_s: float) -> np.ndarray:
     """A magnitude per derivative order (3,) that a jump is compared to."""
-    c = curve.coeffs
-    span = float(np.ptp(c[3])) + float(np.max(np.abs(c[3]))) * 1e-3 + 1e-12
+    starts = curve.values_at_starts() if isinstance(curve, RationalCurve) else curve.coeffs[3]
+    span = float(np.ptp(starts)) + float(np.max(np.abs(starts))) * 1e-3 + 1e-12
     return np.array([span, span / duration_s, span / duration_s**2])
 
 

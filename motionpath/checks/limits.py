@@ -1,9 +1,11 @@
 """Limit checks: the worst value of position, |velocity|, |acceleration| and |jerk| per channel.
 
 On piecewise cubics the peaks are exact (endpoints and the roots of the next derivative of each
-segment), so nothing between samples escapes. A jump at a knot happens within one sample
-period: a velocity jump (C0 knot) counts as an acceleration of |jump| * rate, an acceleration
-jump (C1 knot) as a jerk of |jump| * rate, a position jump (step) as a velocity. An open path
+segment), so nothing between samples escapes; on rational (NURBS) curves too, from the real roots
+of the next derivative's numerator polynomial (`splines.rational.segment_extrema`). A jump at a
+knot happens within one sample period: a velocity jump (C0 knot) counts as an acceleration of
+|jump| * rate, an acceleration jump (C1 knot) as a jerk of |jump| * rate, a position jump (step)
+as a velocity. An open path
 starts and ends at rest: a velocity (or acceleration) at its ends is a jump from rest.
 """
 
@@ -15,12 +17,15 @@ from motionpath.curves.build import PathCurves
 from motionpath.model.limits import DERIVATIVE_ORDER, KINDS, LimitReport, Limits, within
 from motionpath.model.path import Path
 from motionpath.sampling.samples import TimeCurve, sample
-from motionpath.splines import PiecewiseCubic
+from motionpath.splines import PiecewiseCubic, rational
 
 
 def segment_extrema(curve: PiecewiseCubic, nu: int) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate times (M,) and nu-th derivative values there (M, axes) containing every
+    """Candidate times (M, axes) and nu-th derivative values there (M, axes) containing every
     extremum of the nu-th derivative: segment ends (from both sides) and interior roots."""
+    if isinstance(curve, rational.RationalCurve):
+        times, vals = rational.segment_extrema(curve, nu)
+        return np.broadcast_to(times[:, None], vals.shape), vals
     bp, c = curve.breakpoints, curve.coeffs
     h = np.diff(bp)
     segs, axes = c.shape[1], c.shape[2]

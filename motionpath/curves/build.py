@@ -11,6 +11,7 @@ from motionpath.orientation.rotation_curve import build_rotation_curves
 from motionpath.splines import PiecewiseCubic, build_curve, stack_axes
 from motionpath.splines.bezier_fit import BezierFit, fit_bezier, merge_axes
 from motionpath.splines.interval import check_in_interval
+from motionpath.splines.rational import RationalCurve, stack_rational
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,10 +54,13 @@ class PathCurves:
         """When the path passes keyframe time u: at u."""
         return np.atleast_1d(np.asarray(u, dtype=float))
 
-    def group(self, name: str) -> PiecewiseCubic:
-        """One curve with the group's channels as axes (they share their breakpoints)."""
+    def group(self, name: str) -> PiecewiseCubic | RationalCurve:
+        """One curve with the group's channels as axes (they share their breakpoints; a NURBS
+        group's channels share their weights too: a `RationalCurve`)."""
         idx = [self.path.index_of(n) for n in self.path.groups[name]]
         parts = [self.channels[i] for i in idx]
+        if any(isinstance(c, RationalCurve) for c in parts):
+            return stack_rational(parts)
         if any(not np.array_equal(c.breakpoints, parts[0].breakpoints) for c in parts):
             return merge_axes(parts)  # Bezier channels subdivide on their own
         return stack_axes(parts)
@@ -84,12 +88,16 @@ def channel_curve(channel: Channel, interval: tuple[float, float], closed: bool)
         beta1=k.beta1,
         beta2=k.beta2,
         knots=interp.knots,
+        weights=k.weight,
+        degree=interp.degree,
     )
     return extend_with_holds(curve, interval)
 
 
-def extend_with_holds(curve: PiecewiseCubic, interval: tuple[float, float]) -> PiecewiseCubic:
+def extend_with_holds(curve, interval: tuple[float, float]):
     """Prepend/append constant segments so the curve covers `interval`."""
+    if isinstance(curve, RationalCurve):
+        return curve.with_holds(interval)
     lo, hi = curve.interval
     bp, coeffs = curve.breakpoints, curve.coeffs
     if interval[0] < lo:

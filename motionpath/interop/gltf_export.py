@@ -99,7 +99,8 @@ def _channel_sampler(
             t = keys[0].time_s
             values = np.stack([k.values for k in keys], axis=1) @ scale.T
             return SamplerData(target, "STEP", t, values), "STEP, exact"
-    if exact and "step" not in families:
+    rational = "nurbs" in families  # a rational curve has no exact cubic Hermite form
+    if exact and "step" not in families and not rational:
         t, v, v_in, v_out = cubic_keys(curves)
         if families == {"linear"}:
             return SamplerData(target, "LINEAR", t, v @ scale.T), "LINEAR, exact"
@@ -111,7 +112,13 @@ def _channel_sampler(
     t = np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) * rate_hz)) + 1))
     v = sampler.timed.evaluate(t)[:, idx]
     d = sampler.timed.evaluate(t, 1)[:, idx]
-    why = "under a time law" if not exact else "a step among smooth channels"
+    why = (
+        "under a time law"
+        if not exact
+        else "a rational NURBS curve"
+        if rational
+        else "a step among smooth channels"
+    )
     return (
         SamplerData(target, "CUBICSPLINE", t, v @ scale.T, d @ scale.T, d @ scale.T),
         f"CUBICSPLINE resampled at {rate_hz:g} Hz ({why})",

@@ -5,6 +5,7 @@ The format is documented in docs/path-format.md.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 from pathlib import Path as FsPath
@@ -12,8 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from motionpath.errors import PathFileError, SourceLocation
+from motionpath.errors import InputError, PathFileError, SourceLocation
 from motionpath.io.bezier_handles import parse_key_handles, with_handles
+from motionpath.io.orbitfile import Orbit, parse_orbit
 from motionpath.io.rotationfile import declare as declare_orientation
 from motionpath.io.schema import (
     KEYFRAME_KEYS,
@@ -30,6 +32,7 @@ from motionpath.io.schema import (
     require_map,
     require_section,
     suggest,
+    weight_number,
 )
 from motionpath.io.yaml_source import YList, YMap, parse_yaml, read_yaml_file
 from motionpath.model.limits import Limits
@@ -37,6 +40,7 @@ from motionpath.model.path import Channel, ChannelKeys, Interpolation, Path, not
 from motionpath.model.timing import EASE_SHAPES, KEYFRAMES, TIMING_MODES, Ease, TimeLaw
 from motionpath.orientation.wrap import unwrap_keys
 from motionpath.splines import FAMILIES
+from motionpath.splines.nurbs import check_knot_vector
 
 TOP_KEYS = (
     "name",
@@ -50,6 +54,7 @@ TOP_KEYS = (
     "keyframes",
     "rotations",
     "look_at",
+    "orbit",
 )
 
 
@@ -183,10 +188,11 @@ def path_from_data(root: Any, file: str) -> Path:
     names = [c[0] for c in channels]
     timing = _timing(root)
 
-    if "keyframes" not in root:
+    if "keyframes" not in root and "orbit" not in root:
         raise PathFileError("missing `keyframes:` (a list of keyframes)", root.loc)
-    kfs = root["keyframes"]
-    if not isinstance(kfs, YList) or len(kfs) < 2:
+    kfs = root.get("keyframes", _empty_list(root))
+    fewest = 0 if "orbit" in root else 2
+    if not isinstance(kfs, YList) or len(kfs) < fewest:
         raise PathFileError(
             "`keyframes` must be a list of at least 2 keyframes", root.at("keyframes")
         )
@@ -234,6 +240,7 @@ def path_from_data(root: Any, file: str) -> Path:
         for n, spec in parse_key_handles(kf, i, keyed, interp_of, fps).items():
             handle_rows[n, i] = spec  # bezier handles (io/bezier_handles.py)
         betas = _betas(kf, i, keyed, interp_of)
+        weight = _weight(kf, i, keyed, interp_of)
         for n in keyed:
             value = number(kf, n, f"keyframe {i} value of {n!r}")
             v_in, v_out = tangents.get(n, (math.nan, math.nan))
@@ -250,10 +257,16 @@ def path_from_data(root: Any, file: str) -> Path:
                     i,
                     betas.get("beta1", interp.beta1),
                     betas.get("beta2", interp.beta2),
+                    weight,
                 )
             )
+    orbit = parse_orbit(root, names, times)
+    if orbit is not None:
+        channels = _orbit_channels(root, channels, orbit, kfs, rows)
     built = []
     for ch_name, unit, limits, interp, wrap in channels:
+        if orbit is not None and ch_name in orbit.names:
+            continue
         if not rows[ch_name]:
             raise PathFileError(
                 f"channel {ch_name!r} is never keyed", root["channels"].key_locs[ch_name]
@@ -261,13 +274,20 @@ def path_from_data(root: Any, file: str) -> Path:
         cols = [np.array(c, dtype=float) for c in zip(*rows[ch_name], strict=True)]
         if wrap is not None:  # keys go the shorter way round: 350 -> 10 deg is +20 deg
             cols[1] = unwrap_keys(cols[1], wrap)
-        keys = ChannelKeys(*cols[:7], keyframe=cols[7].astype(int), beta1=cols[8], beta2=cols[9])
+        keys = ChannelKeys(
+            *cols[:7], keyframe=cols[7].astype(int), beta1=cols[8], beta2=cols[9], weight=cols[10]
+        )
         _check_control_points(ch_name, interp, keys, closed, root)
         built.append(Channel(ch_name, unit, limits, interp, keys, wrap))
     built = [with_handles(c, handle_rows, closed, root) for c in built]
-    key_times = np.array(times)
     if closed:
         _check_closed(built, kfs, len(times))
+    rotations = orientation.build(kfs, times, closed)
+    if orbit is not None:
+        times, labels, built, rotations = _merge_orbit(
+            times, labels, built, rotations, orbit, channels, closed
+        )
+    key_times = np.array(times)
     groups = _groups(root, built)
     _check_duration(root, timing, times, built, groups, rate)
     return Path(
@@ -281,7 +301,7 @@ def path_from_data(root: Any, file: str) -> Path:
         rate_hz=rate,
         timing=timing,
         source=file,
-        rotations=orientation.build(kfs, times, closed),
+        rotations=rotations,
         look_at=orientation.look_at,
         locs=_locations(root),
     )
@@ -295,6 +315,109 @@ def _locations(root: YMap) -> dict[str, SourceLocation]:
         if isinstance(m, YMap):
             locs.update({f"{section}.{k}": m.key_locs[k] for k in m})
     return locs
+
+
+def _empty_list(root: YMap) -> YList:
+    """An empty keyframe list (a file whose orbit makes every key) located at the file."""
+    out = YList()
+    out.loc, out.item_locs = root.loc, []
+    return out
+
+
+def _weight(kf: YMap, i: int, keyed: list[str], interp_of: dict) -> float:
+    """A keyframe's NURBS `weight:` (1 when not given; refused when it keys no nurbs channel)."""
+    if "weight" not in kf:
+        return 1.0
+    value = weight_number(kf, "weight", f"keyframe {i}")
+    if not any(interp_of[n].type == "nurbs" for n in keyed):
+        raise PathFileError(
+            f"keyframe {i} weight: no channel keyed here uses nurbs interpolation "
+            f"({', '.join(f'{n!r} is {interp_of[n].type}' for n in keyed) or 'none'})",
+            kf.key_locs["weight"],
+        )
+    return value
+
+
+def _orbit_channels(root: YMap, channels: list, orbit: Orbit, kfs: YList, rows: dict) -> list:
+    """The channel declarations with the orbit's channels made degree-2 NURBS on its knots;
+    refuses an orbit channel that a keyframe keys or that names its own interpolation."""
+    chans = root["channels"]
+    for name in orbit.names:
+        spec = chans[name]
+        for key in ("interpolation", "wrap"):
+            if isinstance(spec, YMap) and key in spec:
+                raise PathFileError(
+                    f"channel {name!r} is moved by `orbit:` (line {orbit.loc.line}), which makes "
+                    f"its curve: it takes no `{key}:`",
+                    spec.key_locs[key],
+                )
+        if rows[name]:
+            i = int(rows[name][0][7])
+            raise PathFileError(
+                f"keyframe {i}: channel {name!r} is moved by `orbit:` (line {orbit.loc.line}); "
+                "a keyframe cannot key it",
+                kfs[i].key_locs[name],
+            )
+    made = Interpolation(type="nurbs", degree=2, knots=tuple(orbit.knots.tolist()))
+    return [(c[0], c[1], c[2], made, c[4]) if c[0] in orbit.names else c for c in channels]
+
+
+def _merge_orbit(times, labels, built, rotations, orbit: Orbit, channels, closed: bool):
+    """Keyframes and channels with the orbit's keys: its key times join the keyframe times (a
+    time within MIN_KEY_GAP_S of a keyframe is that keyframe), every key's keyframe index is
+    renumbered, and the orbit's channels get their keys."""
+    merged = sorted(times)
+    for t in orbit.time_s.tolist():
+        near = [m for m in merged if abs(m - t) < MIN_KEY_GAP_S]
+        if not near:
+            merged.append(t)
+            merged.sort()
+    key_times = np.array(merged)
+
+    def index(t: np.ndarray) -> np.ndarray:
+        return np.argmin(np.abs(key_times[None, :] - np.asarray(t)[:, None]), axis=1)
+
+    old = index(np.array(times)) if times else np.zeros(0, dtype=int)
+    new_labels = [None] * len(merged)
+    for i, lab in enumerate(labels):
+        new_labels[int(old[i])] = lab
+    out = []
+    for c in built:
+        k = dataclasses.replace(c.keys, keyframe=old[c.keys.keyframe])
+        out.append(dataclasses.replace(c, keys=k))
+    rot = []
+    for g in rotations:
+        rot.append(
+            dataclasses.replace(g, keys=dataclasses.replace(g.keys, keyframe=old[g.keys.keyframe]))
+        )
+    at = index(orbit.time_s)
+    count = orbit.time_s.size
+    by_name = {c[0]: c for c in channels}
+    for j, name in enumerate(orbit.names):
+        _, unit, limits, interp, wrap = by_name[name]
+        keys = ChannelKeys(
+            time_s=key_times[at],
+            values=orbit.control[:, j],
+            tension=np.zeros(count),
+            continuity=np.zeros(count),
+            bias=np.zeros(count),
+            velocity_in=np.full(count, np.nan),
+            velocity_out=np.full(count, np.nan),
+            keyframe=at,
+            weight=orbit.weights,
+        )
+        out.append(Channel(name, unit, limits, interp, keys, wrap))
+    order = {c[0]: i for i, c in enumerate(channels)}
+    out.sort(key=lambda c: order[c.name])
+    if closed and (
+        abs(abs(orbit.sweep_deg) - 360) > 1e-9 or at[0] != 0 or at[-1] != len(merged) - 1
+    ):
+        raise PathFileError(
+            "closed path: the orbit must go full circle (sweep_deg 360 or -360) over the whole "
+            "path, from the first keyframe to the last",
+            orbit.sweep_loc,
+        )
+    return merged, new_labels, out, tuple(rot)
 
 
 def _betas(kf: YMap, i: int, keyed: list[str], interp_of: dict) -> dict[str, float]:
@@ -316,17 +439,38 @@ def _betas(kf: YMap, i: int, keyed: list[str], interp_of: dict) -> dict[str, flo
 def _check_control_points(
     name: str, interp: Interpolation, keys: ChannelKeys, closed: bool, root: YMap
 ) -> None:
-    """A B-spline or beta-spline channel has enough keys (control points) for its cubics."""
-    least = {"bspline": 4, "beta-spline": 4 if closed else 3}.get(interp.type)
+    """A B-spline, beta-spline or NURBS channel has enough keys (control points) for its
+    spans, and a NURBS's explicit knot vector fits its keys."""
+    least = {
+        "bspline": 4,
+        "beta-spline": 4 if closed else 3,
+        "nurbs": interp.degree + 1,
+    }.get(interp.type)
     count = keys.time_s.size
+    if interp.type == "nurbs" and not isinstance(interp.knots, str) and count >= least:
+        try:
+            check_knot_vector(interp.knots, keys.time_s, interp.degree)
+        except InputError as exc:
+            raise PathFileError(f"channel {name!r}: {exc}", _knots_loc(root, name)) from None
     if least is None or count >= least:
         return
     shape = "closed" if closed else "clamped"
+    degree = "cubic" if interp.type != "nurbs" else f"degree-{interp.degree}"
     raise PathFileError(
-        f"channel {name!r}: a {shape} cubic {interp.type} needs at least {least} control points "
+        f"channel {name!r}: a {shape} {degree} {interp.type} needs at least {least} control points "
         f"(keyframes keying it{', the last closing the loop' if closed else ''}), got {count}",
         root["channels"].key_locs[name],
     )
+
+
+def _knots_loc(root: YMap, name: str) -> SourceLocation:
+    """Where a channel's knots are given: its own interpolation's, else the file's."""
+    spec = root["channels"].get(name)
+    for owner in (spec, root):
+        interp = owner.get("interpolation") if isinstance(owner, YMap) else None
+        if isinstance(interp, YMap) and "knots" in interp:
+            return interp.at("knots")
+    return root["channels"].key_locs[name]
 
 
 def _tangents(kf: YMap, i: int, keyed: list[str], interp_of: dict) -> dict[str, tuple]:
@@ -410,11 +554,15 @@ def _groups(root: YMap, channels: list[Channel]) -> dict[str, tuple[str, ...]]:
                     "interpolation",
                     members.item_locs[j],
                 )
-            if ch.interpolation.knots != first.interpolation.knots:
+            if (ch.interpolation.knots, ch.interpolation.degree) != (
+                first.interpolation.knots,
+                first.interpolation.degree,
+            ):
                 raise PathFileError(
-                    f"group {gname!r}: {m!r} has knots {ch.interpolation.knots} but "
-                    f"{members[0]!r} has {first.interpolation.knots}; one curve needs one "
-                    "knot vector",
+                    f"group {gname!r}: {m!r} has knots {ch.interpolation.knots} (degree "
+                    f"{ch.interpolation.degree}) but {members[0]!r} has "
+                    f"{first.interpolation.knots} (degree {first.interpolation.degree}); one "
+                    "curve needs one knot vector",
                     members.item_locs[j],
                 )
         out[str(gname)] = tuple(members)

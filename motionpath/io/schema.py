@@ -14,6 +14,7 @@ from motionpath.model.path import Interpolation
 from motionpath.model.timing import MAX_RATE_HZ, MAX_SAMPLES  # noqa: F401 (re-read by the readers)
 from motionpath.splines.bspline import KNOT_RULES
 from motionpath.splines.families import APPROXIMATING
+from motionpath.splines.nurbs import DEGREES, WEIGHT_RANGE
 from motionpath.splines.tangents import ENDS
 
 #: Keyframe fields that are not channel names.
@@ -30,15 +31,25 @@ KEYFRAME_KEYS = (
     "beta1",
     "beta2",
     "handles",
+    "weight",
 )
 INTERPOLATION_KEYS = (
     *("type", "tension", "continuity", "bias", "ends", "beta1", "beta2", "knots"),
     "handles",
+    "degree",
 )
+#: `type: rational` is another name of `type: nurbs` (read as nurbs).
+FAMILY_ALIASES = {"rational": "nurbs"}
 #: Bounds of the beta-spline's bias beta1 (> 0; 1 is none) and tension beta2 (>= 0; 0 is none):
 #: beyond them a segment's inner control points crowd its joint to within 1e-9 of its leg.
 BETA1_RANGE = (1e-3, 1e3)
 BETA2_RANGE = (0.0, 1e6)
+
+
+def weight_number(m: YMap, key: str, what: str) -> float:
+    """A NURBS weight m[key] within `WEIGHT_RANGE`."""
+    lo, hi = WEIGHT_RANGE
+    return number(m, key, f"{what} {key}", lo=lo, hi=hi)
 
 
 def beta_number(m: YMap, key: str, what: str) -> float:
@@ -210,7 +221,7 @@ def parse_interpolation(
             raise PathFileError(
                 f"unknown {unknown} {kind!r}{suggest(kind, families)}", m.at("type")
             )
-        fields["type"] = kind
+        fields["type"] = FAMILY_ALIASES.get(kind, kind)
     for key in ("tension", "continuity", "bias"):
         if key in m:
             fields[key] = number(m, key, f"{what} {key}", lo=-1.0, hi=1.0)
@@ -238,21 +249,59 @@ def parse_interpolation(
                     f"{what}: {key} needs `type: beta-spline`, not {fields['type']}", m.at(key)
                 )
     if "knots" in m:
-        if m["knots"] not in KNOT_RULES:
+        fields["knots"] = _knots(m, what, fields["type"])
+    if "degree" in m:
+        degree = m["degree"]
+        if isinstance(degree, bool) or degree not in DEGREES:
             raise PathFileError(
-                f"knots must be one of {', '.join(KNOT_RULES)}, got {kind_of(m['knots'])}",
-                m.at("knots"),
+                f"{what}: degree must be one of {', '.join(map(str, DEGREES))}, got "
+                f"{kind_of(degree)}",
+                m.at("degree"),
             )
-        if fields["type"] != "bspline":
+        if fields["type"] != "nurbs":
             raise PathFileError(
-                f"{what}: knots needs `type: bspline`, not {fields['type']}", m.at("knots")
+                f"{what}: degree needs `type: nurbs`, not {fields['type']}", m.at("degree")
             )
-        fields["knots"] = m["knots"]
+        fields["degree"] = int(degree)
     if "handles" in m:  # bezier: the default handle type (io/bezier_handles.py)
         from motionpath.io.bezier_handles import check_default_type
 
         fields["handles"] = check_default_type(m, what, fields["type"])
     return Interpolation(**fields)
+
+
+def _knots(m: YMap, what: str, family: str) -> str | tuple[float, ...]:
+    """`knots:` a rule of KNOT_RULES (bspline, nurbs) or, for nurbs, a knot vector in seconds
+    (its length and domain are checked against the keys later, in the path reader)."""
+    value = m["knots"]
+    if isinstance(value, YList):
+        if family != "nurbs":
+            raise PathFileError(
+                f"{what}: a knot vector (a list) needs `type: nurbs`, not {family}", m.at("knots")
+            )
+        knots = tuple(
+            number(item_map(value, i), i, f"{what} knot {i}", lo=-MAX_TIME_S, hi=MAX_TIME_S)
+            for i in range(len(value))
+        )
+        for i in range(1, len(knots)):
+            if knots[i] < knots[i - 1]:
+                raise PathFileError(
+                    f"{what}: knot {i} ({knots[i]:g} s) is before knot {i - 1} "
+                    f"({knots[i - 1]:g} s); knots must be non-decreasing",
+                    value.item_locs[i],
+                )
+        return knots
+    if value not in KNOT_RULES:
+        lists = " or, for nurbs, a list of knot times (s)" if family == "nurbs" else ""
+        raise PathFileError(
+            f"knots must be one of {', '.join(KNOT_RULES)}{lists}, got {kind_of(value)}",
+            m.at("knots"),
+        )
+    if family not in ("bspline", "nurbs"):
+        raise PathFileError(
+            f"{what}: knots needs `type: bspline` or `type: nurbs`, not {family}", m.at("knots")
+        )
+    return value
 
 
 def item_map(seq: YList, i: int) -> YMap:

@@ -16,7 +16,8 @@ from motionpath.model.timing import KEYFRAMES, TimeLaw
 @dataclass(frozen=True)
 class Interpolation:
     """A family and its default Kochanek-Bartels parameters and end rule; beta1/beta2 are the
-    beta-spline's default bias and tension, knots the B-spline's knot rule."""
+    beta-spline's default bias and tension, knots the B-spline's or NURBS's knot rule (a NURBS
+    may have an explicit knot vector in seconds, a tuple), degree the NURBS's degree."""
 
     type: str = "natural"
     tension: float = 0.0
@@ -26,7 +27,8 @@ class Interpolation:
     handles: str = "auto-clamped"  # bezier: the handle type of keys that name none
     beta1: float = 1.0
     beta2: float = 0.0
-    knots: str = "keyframes"
+    knots: str | tuple[float, ...] = "keyframes"
+    degree: int = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,8 +47,12 @@ class ChannelKeys(ArrayRecord):
     #: beta-spline bias and tension per key (all 1 and 0 when not given)
     beta1: np.ndarray | None = None
     beta2: np.ndarray | None = None
+    #: NURBS weight per key (all 1 when not given)
+    weight: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self.weight is None:
+            object.__setattr__(self, "weight", np.ones(np.shape(self.time_s)))
         if self.beta1 is None:
             object.__setattr__(self, "beta1", np.ones(np.shape(self.time_s)))
         if self.beta2 is None:

@@ -1,7 +1,9 @@
 """The path view: a channel group's curve in space (one channel: against time; two: the plane;
 three or more: 2-D projections), its control points and control graph ("Spline Representations",
 section 1, Figure 5),
-keyframe labels, optionally the convex hull, and speed along the curve by colour."""
+keyframe labels, optionally the convex hull of every segment (`motionpath.curves.hulls`: the
+control points of each span of a B-spline, beta-spline or NURBS, the Bezier points of each
+segment of the other families), and speed along the curve by colour."""
 
 from __future__ import annotations
 
@@ -14,8 +16,10 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure, SubFigure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Patch, Polygon
+from matplotlib.patches import Patch, Polygon, Rectangle
 
+from motionpath.curves.build import PathCurves, build_curves
+from motionpath.curves.hulls import segment_hulls
 from motionpath.errors import InputError
 from motionpath.model.path import Path
 from motionpath.plotting.hull import convex_hull
@@ -89,7 +93,8 @@ def path_view_figure(
     `rate_hz` (default the file's rate, else 100). For another time law than the file's
     keyframe times pass `keyframe_time_s` (K,). Speed lines carry gid `"speed:<a>:<b>"`
     (`"speed:t:<a>"` against time), the control graph `"control-graph"`, its points
-    `"control-points"`, the hull `"convex-hull"`."""
+    `"control-points"`, each segment's hull `"convex-hull"` (`hull`: one patch per segment and
+    panel, a band of the segment's time and value range against time)."""
     groups = [group] if _is_single(group) else list(group)
     if not groups:
         raise InputError("no group to draw")
@@ -103,12 +108,36 @@ def path_view_figure(
             max(PANEL_IN * max(widths) + 1.2, 8.0), (PANEL_IN + 0.6) * len(resolved) + 0.5
         )
         subs = [fig] if len(resolved) == 1 else list(fig.subfigures(len(resolved), 1))
+        base = _path_curves(path, curve) if hull else None
         for sub, (name, names) in zip(subs, resolved, strict=True):
-            _draw_group(sub, path, curve, samples, name, names, key_t, hull)
+            hulls = None
+            if base is not None:
+                intervals, points = segment_hulls(base, names)
+                hulls = (_machine_time(path, curve, intervals, key_t), points)
+            _draw_group(sub, path, curve, samples, name, names, key_t, hulls)
             if len(resolved) > 1:
                 sub.suptitle(f"group {name}", fontsize=12, fontweight="bold")
         fig.suptitle(title or f"{path.name} — path view ({rate:g} Hz samples)")
     return fig
+
+
+def _path_curves(path: Path, curve: TimeCurve) -> PathCurves:
+    """The path's curves in keyframe time behind a time curve (built anew for a foreign one)."""
+    if isinstance(curve, PathCurves):
+        return curve
+    inner = getattr(curve, "curves", None)
+    return inner if isinstance(inner, PathCurves) else build_curves(path)
+
+
+def _machine_time(path: Path, curve: TimeCurve, u: np.ndarray, key_t: np.ndarray) -> np.ndarray:
+    """Keyframe times u (any shape) in the time the curve runs: its own `time_at`, else linear
+    between the keyframes' times `key_t`."""
+    if isinstance(curve, PathCurves):
+        return u
+    time_at = getattr(curve, "time_at", None)
+    if time_at is not None:
+        return np.asarray(time_at(u.ravel())).reshape(u.shape)
+    return np.interp(u, path.keyframe_time_s, key_t)
 
 
 def _is_single(group) -> bool:
@@ -128,7 +157,7 @@ def _draw_group(
     name: str,
     names: tuple[str, ...],
     key_t: np.ndarray,
-    hull: bool,
+    hulls: tuple[np.ndarray, list[np.ndarray]] | None,
 ) -> None:
     idx = [path.index_of(n) for n in names]
     units = [path.channels[i].unit for i in idx]
@@ -150,8 +179,8 @@ def _draw_group(
     for ax, pair in zip(axes, pairs, strict=True):
         x, y, cx, cy = xy_of[pair]
         a, b = pair
-        if hull:
-            _draw_hull(ax, cx, cy, names, pair)
+        if hulls is not None:
+            _draw_hulls(ax, hulls, pair)
         lc = _speed_line(ax, x, y, speed, norm)
         lc.set_gid(f"speed:{'t' if a is None else names[a]}:{names[b]}")
         ax.plot(cx, cy, lw=1.0, color=CONTROL_COLOR, gid="control-graph", zorder=3, dashes=(4, 3))
@@ -186,8 +215,10 @@ def _draw_group(
         ),
         Line2D([], [], ls="none", marker="o", color="#2ca02c", alpha=0.8, label="start"),
     ]
-    if hull:
-        handles.append(Patch(fc=HULL_COLOR, alpha=0.35, ec="#6baed6", label="convex hull"))
+    if hulls is not None:
+        handles.append(
+            Patch(fc=HULL_COLOR, alpha=0.35, ec="#6baed6", label="convex hull of each segment")
+        )
     axes[0].legend(handles=handles, loc="best", framealpha=0.85)
 
 
@@ -203,22 +234,22 @@ def _speed_line(ax: Axes, x: np.ndarray, y: np.ndarray, speed: np.ndarray, norm)
     return lc
 
 
-def _draw_hull(ax: Axes, cx: np.ndarray, cy: np.ndarray, names, pair) -> None:
-    vertices = convex_hull(np.column_stack([cx, cy]))
-    if len(vertices) < 3:
-        return
-    ax.add_patch(
-        Polygon(
-            vertices,
-            closed=True,
-            fc=HULL_COLOR,
-            alpha=0.35,
-            ec="#6baed6",
-            lw=1.0,
-            gid="convex-hull",
-            zorder=1,
-        )
-    )
+def _draw_hulls(ax: Axes, hulls: tuple[np.ndarray, list[np.ndarray]], pair) -> None:
+    """Each segment's hull in this panel: the hull of its points projected on the pair, or
+    against time the band [segment start, end] x [lowest, highest point]. A degenerate hull
+    (the segment is a line or a point there) is not drawn."""
+    intervals, points = hulls
+    a, b = pair
+    style = {"fc": HULL_COLOR, "alpha": 0.2, "ec": "#6baed6", "lw": 0.8, "gid": "convex-hull"}
+    for (t0, t1), pts in zip(intervals, points, strict=True):
+        if a is None:
+            lo, hi = float(pts[:, b].min()), float(pts[:, b].max())
+            if hi > lo and t1 > t0:
+                ax.add_patch(Rectangle((t0, lo), t1 - t0, hi - lo, zorder=1, **style))
+            continue
+        vertices = convex_hull(pts[:, [a, b]])
+        if len(vertices) >= 3:
+            ax.add_patch(Polygon(vertices, closed=True, zorder=1, **style))
 
 
 def _speed_norm(speed: np.ndarray) -> Normalize:

@@ -11,6 +11,10 @@ The inverse s -> u brackets every target in one sub-interval and runs a safeguar
 iteration (a step that leaves the bracket, or meets a zero speed, bisects instead). The exact end
 s = length maps to the last breakpoint; stretches where the curve stands still (repeated keys)
 have zero length and s maps to their end.
+
+A rational (NURBS) curve has no speed polynomial: its speed |N' w - N w'| / w^2 is evaluated
+from the exact derivative (`RationalSpeed`), smooth on each segment, and integrated the same way;
+a circle's length comes out as 2 pi R to rounding.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import numpy as np
 from motionpath.errors import InputError
 from motionpath.splines import PiecewiseCubic
 from motionpath.splines.interval import check_in_interval
+from motionpath.splines.rational import RationalCurve
 
 #: Gauss-Legendre order of the table (and of partial integrals inside one sub-interval).
 GL_ORDER = 10
@@ -53,8 +58,24 @@ class SpeedPolynomial:
 RECHECK = 1e-6
 
 
+@dataclass(frozen=True, eq=False)
+class RationalSpeed:
+    """The speed of a `RationalCurve`, from its exact first derivative; `top` (S,) as in
+    `SpeedPolynomial` (sampled |c'|^2 per segment)."""
+
+    curve: RationalCurve
+    top: np.ndarray
+
+
 def speed_squared_coefficients(curve: PiecewiseCubic) -> SpeedPolynomial:
-    """The `SpeedPolynomial` of a curve."""
+    """The `SpeedPolynomial` of a curve (a `RationalSpeed` for a rational curve)."""
+    if isinstance(curve, RationalCurve):
+        x = np.linspace(0.0, 1.0, 17)[:, None] * np.diff(curve.breakpoints)[None, :]  # (17, S)
+        seg = np.broadcast_to(np.arange(curve.segments)[None, :], x.shape)
+        d = curve._at(seg.ravel(), x.ravel(), 1)
+        top = np.einsum("ni,ni->n", d, d).reshape(x.shape).max(axis=0)
+        top.flags.writeable = False
+        return RationalSpeed(curve, top)
     a, b, c = 3.0 * curve.coeffs[0], 2.0 * curve.coeffs[1], curve.coeffs[2]  # (S, axes)
     q = np.stack([a * a, 2 * a * b, b * b + 2 * a * c, 2 * b * c, c * c]).sum(axis=2)
     x = np.linspace(0.0, 1.0, 17)[:, None] * np.diff(curve.breakpoints)[None, :]  # (17, S)
@@ -68,6 +89,10 @@ def speed_squared_coefficients(curve: PiecewiseCubic) -> SpeedPolynomial:
 
 def _speed(quartic: SpeedPolynomial, seg: np.ndarray, x: np.ndarray) -> np.ndarray:
     """|c'(u)| at local times x (M,) or (M, n) of segments seg (M,)."""
+    if isinstance(quartic, RationalSpeed):
+        segs = np.broadcast_to(seg[:, None] if x.ndim == 2 else seg, x.shape)
+        d = quartic.curve._at(segs.ravel(), x.ravel(), 1)
+        return np.sqrt(np.einsum("ni,ni->n", d, d)).reshape(x.shape)
     q = quartic.q[:, seg]
     top = quartic.top[seg]
     if x.ndim == 2:

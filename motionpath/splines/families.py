@@ -9,8 +9,9 @@ tridiagonal solve (so the curve is C2) and are the same on both sides of a key. 
 `step` are no tangent rules (a step jumps, a polyline has no tangent at its keys): they build
 their `PiecewiseCubic` directly and stand in the same table as such; so do the approximating
 `bspline` and `beta-spline` (`shaped`: a direct build that reads the options; their keys are
-control points, see `splines.bspline` and `splines.beta`). Adding a family is adding
-a row to `FAMILY_RULES`.
+control points, see `splines.bspline` and `splines.beta`), and `nurbs` (alias `rational`), whose
+curve is a `RationalCurve` (`splines.nurbs`): the one family that is no piecewise polynomial.
+Adding a family is adding a row to `FAMILY_RULES`.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from motionpath.splines.beta import beta_spline_curve
 from motionpath.splines.bezier_fit import fit_bezier, merge_axes
 from motionpath.splines.bspline import bspline_curve
 from motionpath.splines.hermite import hermite_curve
+from motionpath.splines.nurbs import nurbs_curve
 from motionpath.splines.piecewise import PiecewiseCubic
 from motionpath.splines.tangents import (
     check_keys,
@@ -56,11 +58,15 @@ class FamilyOptions:
     # tension beta2 >= 0, per key (K,) or scalars; B-spline knot rule (`bspline.KNOT_RULES`)
     beta1: np.ndarray | float = 1.0
     beta2: np.ndarray | float = 0.0
-    knots: str = "keyframes"
+    knots: str | tuple = "keyframes"
     # bezier: `model.bezier.BezierHandles` of the keys (None: auto-clamped everywhere), one per
     # axis in a list when there are several axes; the frame rate aligned handles measure in
     handles: object | None = None
     frames_per_s: float = 1.0
+    # nurbs: weights per key (K,) or a scalar, the degree (1..3); `knots` may then also be an
+    # explicit knot vector in seconds
+    weights: np.ndarray | float = 1.0
+    degree: int = 3
 
 
 #: A tangent rule: (time_s (K,), values (K, axes), options) -> (velocity_out, velocity_in).
@@ -141,6 +147,11 @@ def _beta_spline(t: np.ndarray, p: np.ndarray, o: FamilyOptions) -> PiecewiseCub
     return beta_spline_curve(t, p, o.beta1, o.beta2, o.closed)
 
 
+def _nurbs(t: np.ndarray, p: np.ndarray, o: FamilyOptions):
+    """Keys are weighted control points (`nurbs.nurbs_curve`): a `RationalCurve`."""
+    return nurbs_curve(t, p, o.weights, o.degree, o.closed, o.knots)
+
+
 def _bezier(t: np.ndarray, p: np.ndarray, o: FamilyOptions) -> PiecewiseCubic:
     """Blender-style Bezier keys with handles, as Hermite pieces (`bezier_fit.fit_bezier`)."""
     if o.closed:
@@ -162,12 +173,16 @@ FAMILY_RULES: dict[str, Family] = {
     "bspline": Family(shaped=_bspline),
     "beta-spline": Family(shaped=_beta_spline),
     "bezier": Family(shaped=_bezier),
+    "nurbs": Family(shaped=_nurbs),
+    "rational": Family(shaped=_nurbs),
 }
 
 FAMILIES = tuple(FAMILY_RULES)
 #: The approximating families: their keys are control points the curve need not pass through;
 #: they start and end on their first and last key (`ends` can only be "clamped") or loop.
-APPROXIMATING = ("bspline", "beta-spline")
+APPROXIMATING = ("bspline", "beta-spline", "nurbs", "rational")
+#: The families whose curve is a `RationalCurve`, not a `PiecewiseCubic`.
+RATIONAL = ("nurbs", "rational")
 
 
 def build_curve(
@@ -184,9 +199,11 @@ def build_curve(
     ends: str = "clamped",
     beta1: np.ndarray | float = 1.0,
     beta2: np.ndarray | float = 0.0,
-    knots: str = "keyframes",
+    knots: str | tuple = "keyframes",
     handles: object | None = None,
     frames_per_s: float = 1.0,
+    weights: np.ndarray | float = 1.0,
+    degree: int = 3,
 ) -> PiecewiseCubic:
     """Interpolate keys time_s (K,), values (K, axes) with one family.
 
@@ -198,6 +215,8 @@ def build_curve(
     when closed); beta1/beta2 per key or scalars, knots one of `bspline.KNOT_RULES`.
     `bezier` takes `handles` (`model.bezier.BezierHandles`, or a list of them per axis; None:
     auto-clamped) and `frames_per_s` (see `bezier_keys.handle_positions`); open curves only.
+    `nurbs` (or `rational`) takes `weights` per key (K,) or a scalar and `degree` 1..3, knots a
+    rule or an explicit knot vector (s), and returns a `RationalCurve`.
     """
     if family not in FAMILIES:
         raise InputError(f"unknown interpolation {family!r}; known: {', '.join(FAMILIES)}")
@@ -209,6 +228,6 @@ def build_curve(
         )
     options = FamilyOptions(
         tension, continuity, bias, velocity_in, velocity_out, closed, ends, beta1, beta2, knots,
-        handles=handles, frames_per_s=frames_per_s,
+        handles=handles, frames_per_s=frames_per_s, weights=weights, degree=degree,
     )  # fmt: skip
     return FAMILY_RULES[family].build(t, p, options)
