@@ -296,7 +296,7 @@ def test_slow_servo_within_the_timeout_costs_deadlines_not_safety(tmp_path) -> N
         streamer, plan = stream_short(
             b.port, tmp_path / "default.csv", settings={"fast_sync_read": False}
         )
-        with pytest.raises(DeviceError, match="path samples were skipped"):
+        with pytest.raises(DeviceError, match="deadlines were missed"):
             streamer.run()  # by default, skipping more than 5% of the move is a fault
         streamer, plan = stream_short(
             b.port, tmp_path / "slow.csv", settings={"fast_sync_read": False},
@@ -365,6 +365,7 @@ def test_blocking_reads_after_a_lost_reply_keep_the_bus_watchdog_fed(tmp_path) -
         streamer, _ = stream_short(
             b.port, tmp_path / "blocking.csv", settings={"fast_sync_read": False},
             max_missed_fraction=0.6,  # each lost reply's wait costs deadlines: accepted here
+            max_comm_errors=6,  # and each wait is ramped back from: a longer stream, more drops
         )  # fmt: skip
         result = streamer.run()
         snap = b.snapshot()

@@ -44,6 +44,12 @@ from motionpath.model.device import DeviceConfig
 from motionpath.model.path import Path
 from motionpath.model.timing import TimeLaw
 
+#: Missed deadlines in a row after which the path is held and ramped back into (the machine has
+#: held one goal for this many periods and more: it is at rest there). One missed deadline is
+#: sent on the timeline (the next goal two samples on, like a stream at half the rate for a
+#: moment; counted toward `max_missed_fraction`).
+REJOIN_AFTER = 2
+
 #: Pacer spin before each deadline: time.sleep here wakes ~1.5 ms late at p99.99 and up to 3 ms
 #: (2-vCPU VM; bench/RESULTS.md), so the last 2 ms are spun: at >= 500 Hz the whole period.
 DEFAULT_SPIN_S = 0.002
@@ -72,7 +78,6 @@ class StreamPlan:
     def offsets_s(self) -> np.ndarray:
         """Deadline of each sample after the first, seconds (N,)."""
         return self.time_s - self.time_s[0]
-
 
     @classmethod
     def from_preflight(cls, report: Preflight) -> StreamPlan:
@@ -305,13 +310,14 @@ class Streamer(PlanRunner):
         """Fault once more of the path's samples were skipped, or of the reads failed, than the
         device file's `max_missed_fraction` allows (checked as they happen, and at the end)."""
         allowed = self.config.max_missed_fraction
-        n = self.plan.time_s.size
         st = self.stats
+        # of the deadlines so far, at least the path's (a rejoin adds the cycles of its ramp)
+        n = max(self.plan.time_s.size, st.sent + st.skipped)
         if st.skipped > allowed * n:
             raise DeviceError(
-                f"{st.skipped} of {n} path samples were skipped (missed deadlines), more than "
-                f"max_missed_fraction {allowed:g} allows: the move was not the one planned; the "
-                "log's events say why (stalls of the host, slow cycles)"
+                f"{st.skipped} of {n} deadlines were missed (path samples skipped or held), "
+                f"more than max_missed_fraction {allowed:g} allows: the move was not the one "
+                "planned; the log's events say why (stalls of the host, slow cycles)"
             )
         tried = st.reads + st.comm_errors
         if (final or tried >= 20) and tried and st.comm_errors > allowed * tried:
@@ -456,7 +462,7 @@ class Streamer(PlanRunner):
             due = self.pacer.due_index(offsets, k, now)
             skipped = due - k
             self.stats.skipped += skipped
-            if skipped and np.isfinite(pos_s[k]):  # on the path: hold the timeline, ramp back
+            if skipped >= REJOIN_AFTER and np.isfinite(pos_s[k]):  # held: ramp back in
                 self._check_losses()
                 self._missed(skipped, False, work_s)
                 grid_s = self.pacer.t0 + float(offsets[due])  # keep the deadlines' grid
