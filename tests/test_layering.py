@@ -28,6 +28,8 @@ ROOMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "splines": (CORE, ("numpy",)),
     "sampling": ((*CORE, "splines"), ("numpy",)),
     "orientation": ((*CORE, "splines", "sampling"), ("numpy",)),
+    # rig models: camera poses <-> joints (docs/kinematics.md)
+    "kinematics": ((*CORE, "splines", "orientation"), ("numpy",)),
     "curves": ((*CORE, "splines", "sampling", "orientation"), ("numpy",)),
     "timing": ((*CORE, "splines", "sampling", "orientation", "curves"), ("numpy",)),
     "checks": (NUMERICS, ("numpy",)),
