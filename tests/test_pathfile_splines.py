@@ -71,7 +71,7 @@ CASES = [
         "interpolation: {type: catmull-rom, knots: uniform}\nchannels: {a: {}}\n" + KEYS,
         1,
         43,
-        "knots needs `type: bspline`, not catmull-rom",
+        "knots needs `type: bspline` or `type: nurbs`, not catmull-rom",
     ),
     (
         "interpolation: {type: bspline, knots: even}\nchannels: {a: {}}\n" + KEYS,

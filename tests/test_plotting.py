@@ -14,12 +14,14 @@ import pytest
 from motionpath.checks.limits import check_limits
 from motionpath.checks.preflight import preflight
 from motionpath.curves.build import PathCurves, build_curves
+from motionpath.curves.hulls import segment_hulls
 from motionpath.errors import InputError
 from motionpath.io.pathfile import load_path, parse_path
 from motionpath.plotting import convex_hull, profile_figure, save_figure
 from motionpath.plotting.pathview import control_points, path_view_figure
 from motionpath.plotting.streamlog import log_figure
 from motionpath.sampling.samples import sample
+from motionpath.splines.basis import segment_geometry
 from tests.helpers import CONFIGS, REPO
 
 EXAMPLES = sorted(CONFIGS.glob("*.yaml"))
@@ -210,9 +212,11 @@ def test_path_view_draws_the_sampled_curve_and_its_control_graph():
     keys = np.column_stack([path.channel(n).keys.values for n in ("x", "y")])
     np.testing.assert_array_equal(graphs[0].get_xydata(), keys)
     hulls = _by_gid(fig, "convex-hull")
-    assert len(hulls) == 3
-    hull_xy = hulls[0].get_xy()[:-1]  # the patch repeats its first vertex
-    np.testing.assert_array_equal(hull_xy, convex_hull(keys))
+    assert len(hulls) == 3 * 3  # one per segment and panel: each segment's Bezier points
+    bezier = segment_geometry(curves.group("xyz"), "bezier")
+    for k in range(3):  # the first panel, x-y
+        hull_xy = hulls[k].get_xy()[:-1]  # the patch repeats its first vertex
+        np.testing.assert_array_equal(hull_xy, convex_hull(bezier[:, k, :2]))
     labels = {t.get_text() for t in fig.findobj(lambda a: hasattr(a, "get_text"))}
     assert {"a", "b", "c", "d"} <= labels
     assert any("speed [mm/s]" in ax.get_ylabel() for ax in fig.axes)
@@ -382,3 +386,50 @@ def test_help_does_not_import_matplotlib():  # a fresh interpreter: a subprocess
     )
     assert done.returncode == 0, done.stderr
     assert "plot" in done.stdout and "MPL False" in done.stdout
+
+
+@pytest.mark.parametrize("config", ["crane-bspline", "beta-spline-path", "orbit-nurbs"])
+def test_each_segment_lies_in_the_hull_drawn_for_it(config):
+    """--hull draws per segment the convex hull of its control points (B-spline: 4; NURBS
+    orbit: 3 with weights; beta-spline: 4 and the Bezier points of the end segments); every
+    sample of a segment lies in its own hull, in every panel."""
+    path = load_path(CONFIGS / f"{config}.yaml")
+    curves = build_curves(path)
+    group = next(iter(path.groups))
+    names = path.groups[group]
+    intervals, points = segment_hulls(curves, names)
+    assert len(points) >= 2
+    if config == "crane-bspline":
+        assert all(p.shape == (4, 3) for p in points)
+    if config == "orbit-nurbs":
+        assert len(points) == 4 and all(p.shape == (3, 3) for p in points)
+    curve = curves.group(group)
+    pairs = [(0, 1), (0, 2), (1, 2)][: len(names) * (len(names) - 1) // 2]
+    for (t0, t1), pts in zip(intervals, points, strict=True):
+        xyz = curve(np.linspace(t0, t1, 201))
+        for a, b in pairs:
+            hull = convex_hull(pts[:, [a, b]])
+            if len(hull) < 3:
+                continue
+            edges = np.roll(hull, -1, axis=0) - hull
+            rel = xyz[:, None, [a, b]] - hull[None]
+            cross = edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0]
+            size = np.max(np.abs(pts)) + 1
+            assert np.all(cross >= -1e-9 * size**2)  # counter-clockwise: left of every edge
+    fig = path_view_figure(path, curves, group, hull=True, rate_hz=20.0)
+    drawn = _by_gid(fig, "convex-hull")
+    assert 0 < len(drawn) <= len(points) * len(pairs)
+
+
+def test_hull_against_time_is_a_band_per_segment():
+    path = load_path(CONFIGS / "crane-bspline.yaml")
+    curves = build_curves(path)
+    fig = path_view_figure(path, curves, "z", hull=True, rate_hz=20.0)
+    bands = _by_gid(fig, "convex-hull")
+    intervals, points = segment_hulls(curves, ("z",))
+    assert len(bands) == sum(np.ptp(p[:, 0]) > 0 for p in points)
+    for band in bands:
+        x0, y0 = band.get_xy()
+        t = np.linspace(x0, x0 + band.get_width(), 101)
+        z = curves.channels[path.index_of("z")](t)[:, 0]
+        assert np.all(z >= y0 - 1e-12) and np.all(z <= y0 + band.get_height() + 1e-12)

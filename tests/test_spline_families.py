@@ -96,7 +96,7 @@ def test_public_validation_of_keys_and_ends():
     check_ends("natural")
     with pytest.raises(InputError, match="`ends` must be one of"):
         check_ends("free")
-    with pytest.raises(InputError, match="unknown interpolation 'nurbs'"):
-        build_curve("nurbs", t, p)
+    with pytest.raises(InputError, match="unknown interpolation 'hyperbolic'"):
+        build_curve("hyperbolic", t, p)
     with pytest.raises(InputError, match="`ends` can only be 'clamped'"):
         build_curve("bspline", np.arange(5.0), np.zeros(5), ends="natural")

@@ -26,6 +26,7 @@ from motionpath.splines.basis import (
     power_from_hermite,
     unit_power_coefficients,
 )
+from motionpath.splines.families import APPROXIMATING
 
 
 def random_keys(seed, n=12, axes=3):
@@ -277,11 +278,12 @@ def keys(draw, min_keys=2):
 @settings(max_examples=60, deadline=None)
 @given(
     keys(),
-    st.sampled_from([f for f in FAMILIES if f not in ("bspline", "beta-spline")]),
+    st.sampled_from([f for f in FAMILIES if f not in APPROXIMATING]),
     st.sampled_from(["natural", "clamped"]),
 )
 def test_every_family_passes_through_its_keys(k, family, ends):
-    """Every interpolating family (B- and beta-splines approximate: tests/test_bspline.py)."""
+    """Every interpolating family (B-, beta-splines and NURBS approximate: tests/test_bspline.py,
+    tests/test_nurbs.py)."""
     t, p = k
     curve = build_curve(family, t, p, ends=ends, tension=0.3, bias=-0.2, continuity=0.1)
     scale = 1.0 + np.max(np.abs(p))

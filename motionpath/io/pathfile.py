@@ -554,15 +554,14 @@ def _groups(root: YMap, channels: list[Channel]) -> dict[str, tuple[str, ...]]:
                     "interpolation",
                     members.item_locs[j],
                 )
-            if (ch.interpolation.knots, ch.interpolation.degree) != (
-                first.interpolation.knots,
-                first.interpolation.degree,
-            ):
+            mine, theirs = ch.interpolation, first.interpolation
+            if (mine.knots, mine.degree) != (theirs.knots, theirs.degree):
+                if mine.degree != theirs.degree:
+                    what = f"degree {mine.degree} but {members[0]!r} has degree {theirs.degree}"
+                else:
+                    what = f"knots {mine.knots} but {members[0]!r} has {theirs.knots}"
                 raise PathFileError(
-                    f"group {gname!r}: {m!r} has knots {ch.interpolation.knots} (degree "
-                    f"{ch.interpolation.degree}) but {members[0]!r} has "
-                    f"{first.interpolation.knots} (degree {first.interpolation.degree}); one "
-                    "curve needs one knot vector",
+                    f"group {gname!r}: {m!r} has {what}; one curve needs one knot vector",
                     members.item_locs[j],
                 )
         out[str(gname)] = tuple(members)

@@ -72,7 +72,7 @@ def speed_squared_coefficients(curve: PiecewiseCubic) -> SpeedPolynomial:
     if isinstance(curve, RationalCurve):
         x = np.linspace(0.0, 1.0, 17)[:, None] * np.diff(curve.breakpoints)[None, :]  # (17, S)
         seg = np.broadcast_to(np.arange(curve.segments)[None, :], x.shape)
-        d = curve._at(seg.ravel(), x.ravel(), 1)
+        d = curve.evaluate_segments(seg.ravel(), x.ravel(), 1)
         top = np.einsum("ni,ni->n", d, d).reshape(x.shape).max(axis=0)
         top.flags.writeable = False
         return RationalSpeed(curve, top)
@@ -91,7 +91,7 @@ def _speed(quartic: SpeedPolynomial, seg: np.ndarray, x: np.ndarray) -> np.ndarr
     """|c'(u)| at local times x (M,) or (M, n) of segments seg (M,)."""
     if isinstance(quartic, RationalSpeed):
         segs = np.broadcast_to(seg[:, None] if x.ndim == 2 else seg, x.shape)
-        d = quartic.curve._at(segs.ravel(), x.ravel(), 1)
+        d = quartic.curve.evaluate_segments(segs.ravel(), x.ravel(), 1)
         return np.sqrt(np.einsum("ni,ni->n", d, d)).reshape(x.shape)
     q = quartic.q[:, seg]
     top = quartic.top[seg]

@@ -74,15 +74,15 @@ def span_polynomials(knots: np.ndarray, spans: np.ndarray) -> np.ndarray:
         for r in range(d + 1):  # N_i,d with i = j - d + r
             i = j - d + r
             if r > 0:  # (t - u_i) / (u_i+d - u_i) * N_i,d-1, with t - u_i = x + (u_j - u_i)
-                nxt[:, r] += _times_linear(basis[:, r - 1], u[j] - u[i], u[i + d] - u[i])
+                nxt[:, r] += times_linear(basis[:, r - 1], u[j] - u[i], u[i + d] - u[i])
             if r < d:  # (u_i+d+1 - t) / (u_i+d+1 - u_i+1) * N_i+1,d-1
                 width = u[i + d + 1] - u[i + 1]
-                nxt[:, r] -= _times_linear(basis[:, r], u[j] - u[i + d + 1], width)
+                nxt[:, r] -= times_linear(basis[:, r], u[j] - u[i + d + 1], width)
         basis = nxt
     return basis
 
 
-def _times_linear(poly: np.ndarray, offset: np.ndarray, width: np.ndarray) -> np.ndarray:
+def times_linear(poly: np.ndarray, offset: np.ndarray, width: np.ndarray) -> np.ndarray:
     """poly(x) * (x + offset) / width for polynomials (S, 4) ascending; 0 where width is 0."""
     safe = np.where(width > 0, width, 1.0)
     out = np.zeros_like(poly)

@@ -39,7 +39,7 @@ import math
 import numpy as np
 
 from motionpath.errors import InputError
-from motionpath.splines.bspline import _times_linear
+from motionpath.splines.bspline import times_linear
 from motionpath.splines.rational import RationalCurve
 
 DEGREES = (1, 2, 3)
@@ -94,10 +94,10 @@ def span_basis(knots: np.ndarray, spans: np.ndarray, degree: int) -> np.ndarray:
         for r in range(d + 1):  # N_i,d with i = j - d + r
             i = j - d + r
             if r > 0:
-                nxt[:, r] += _times_linear(basis[:, r - 1], u[j] - u[i], u[i + d] - u[i])
+                nxt[:, r] += times_linear(basis[:, r - 1], u[j] - u[i], u[i + d] - u[i])
             if r < d:
                 width = u[i + d + 1] - u[i + 1]
-                nxt[:, r] -= _times_linear(basis[:, r], u[j] - u[i + d + 1], width)
+                nxt[:, r] -= times_linear(basis[:, r], u[j] - u[i + d + 1], width)
         basis = nxt
     return basis
 

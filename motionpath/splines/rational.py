@@ -99,7 +99,7 @@ class RationalCurve:
             raise InputError(f"`time_s` must be a scalar or 1-D, got shape {t.shape}")
         check_in_interval(t, self.interval)
         k = self.segment_index(t)
-        return self._at(k, t - self.breakpoints[k], nu)
+        return self.evaluate_segments(k, t - self.breakpoints[k], nu)
 
     def evaluate_sorted(self, time_s: np.ndarray, nu: int = 0) -> np.ndarray:
         """As calling the curve, for non-decreasing times (the `PiecewiseCubic` interface);
@@ -114,9 +114,9 @@ class RationalCurve:
         if t.size > 1 and not np.all(t[1:] >= t[:-1]):
             raise InputError("`time_s` must be sorted (non-decreasing); call the curve itself")
         k = self.segment_index(t)
-        return self._at(k, t - self.breakpoints[k], nu)
+        return self.evaluate_segments(k, t - self.breakpoints[k], nu)
 
-    def _at(self, k: np.ndarray, x: np.ndarray, nu: int) -> np.ndarray:
+    def evaluate_segments(self, k: np.ndarray, x: np.ndarray, nu: int) -> np.ndarray:
         """The nu-th derivative at local times x (N,) of segments k (N,) -> (N, axes)."""
         num = self.numerator[:, k, :]  # (4, N, axes)
         den = self.denominator[:, k]  # (4, N)
@@ -131,7 +131,7 @@ class RationalCurve:
             seg, x = knot - 1, self.breakpoints[knot] - self.breakpoints[knot - 1]
         else:
             seg, x = knot, 0.0
-        return self._at(np.array([seg]), np.array([x]), nu)[0]
+        return self.evaluate_segments(np.array([seg]), np.array([x]), nu)[0]
 
     def values_at_starts(self) -> np.ndarray:
         """The value at the start of every segment (segments, axes)."""
@@ -259,5 +259,5 @@ def segment_extrema(curve: RationalCurve, nu: int) -> tuple[np.ndarray, np.ndarr
         x[-1] = h  # the end from the left, exactly
         seg_idx = np.full(s.size, seg)
         times.append(bp[seg] + x)
-        values.append(curve._at(seg_idx, x, nu))
+        values.append(curve.evaluate_segments(seg_idx, x, nu))
     return np.concatenate(times), np.concatenate(values)
