@@ -544,3 +544,45 @@ def test_orbit_example_checks_samples_plots_and_streams(tmp_path):
     status, out, err = main_cli("export", write_orbit(tmp_path), "-o", tmp_path / "k.gltf")
     assert status == 0, err
     assert "(a rational NURBS curve)" in out + err
+
+
+def _radius_errors() -> dict[str, float]:
+    """Max |r - R| / R of an orbit keyed at 8 points 45 deg apart (R = 4 m, 1 s apart, closed)
+    with each family, and of the exact orbit, on 800,001 samples."""
+    angles = np.radians(np.arange(9) * 45.0)
+    keys = np.column_stack([RADIUS * np.cos(angles), RADIUS * np.sin(angles)])
+    t = np.arange(9.0)
+    samples = np.linspace(0, 8, 800_001)
+    out = {}
+    for family in ("catmull-rom", "natural", "bspline"):
+        r = np.linalg.norm(build_curve(family, t, keys, closed=True)(samples), axis=1)
+        assert np.all(r <= RADIUS + 1e-12)  # always inside the circle
+        out[family] = float(np.max(np.abs(r - RADIUS))) / RADIUS
+    times, control, weights, knots = orbit_keys(
+        np.zeros(2), RADIUS, np.eye(2)[0], np.eye(2)[1], 0.0, 360.0, 0.0, 8.0
+    )
+    exact = nurbs_piecewise(knots, control, weights, 2)(samples)
+    out["orbit"] = float(np.max(np.abs(np.linalg.norm(exact, axis=1) - RADIUS))) / RADIUS
+    return out
+
+
+def test_the_docs_radius_table():
+    """docs/splines.md prints the radius error of each family: the numbers are measured here."""
+    from tests.helpers import REPO
+
+    text = (REPO / "docs" / "splines.md").read_text()
+    errors = _radius_errors()
+    rows = {
+        "catmull-rom": "| closed Catmull-Rom |",
+        "natural": "| closed natural spline |",
+        "bspline": "| closed B-spline (the 8 points as control points) |",
+    }
+    for family, start in rows.items():
+        line = next(li for li in text.splitlines() if li.startswith(start))
+        mm, rel = [c.strip() for c in line.split("|")[2:4]]
+        assert mm == f"{errors[family] * RADIUS * 1000:.3g} mm", (family, mm)
+        mantissa, exponent = f"{errors[family]:.2e}".split("e")
+        assert rel == f"{mantissa}e{int(exponent)}", (family, rel)
+    assert "| `orbit:` (rational, exact) | below 1e-11 mm | below 1e-15 (rounding) |" in text
+    assert errors["orbit"] < 1e-15
+    assert errors["orbit"] * RADIUS * 1000 < 1e-11
