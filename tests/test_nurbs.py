@@ -259,6 +259,27 @@ def test_segment_extrema_finds_the_roots():
             assert values[:, a].min() == pytest.approx(dense[:, a].min(), rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_limits_of_a_random_nurbs_are_exact(seed):
+    rng = np.random.default_rng(10 + seed)
+    t = np.cumsum(rng.uniform(0.3, 1.5, 9))
+    values = rng.normal(size=(9, 2))
+    weights = rng.uniform(0.3, 3.0, 9)
+    for degree in (2, 3):
+        curve = nurbs_curve(t, values, weights, degree)
+        # dense on every segment up to both of its ends (one-sided at the knots)
+        h = np.diff(curve.breakpoints)
+        seg = np.repeat(np.arange(curve.segments), 50_001)
+        x = (np.tile(np.linspace(0, 1, 50_001), curve.segments)) * h[seg]
+        for nu in range(4):
+            _, vals = segment_extrema(curve, nu)
+            dense = curve.evaluate_segments(seg, x, nu)
+            scale = np.max(np.abs(dense))
+            assert np.all(vals.max(0) >= dense.max(0) - 1e-12 * scale)
+            np.testing.assert_allclose(vals.max(0), dense.max(0), rtol=1e-7, atol=1e-9 * scale)
+            np.testing.assert_allclose(vals.min(0), dense.min(0), rtol=1e-7, atol=1e-9 * scale)
+
+
 def test_continuity_of_the_orbit():
     path = parse_path(ORBIT)
     curves = build_curves(path)
@@ -292,17 +313,16 @@ def test_arclength_timing_runs_the_orbit_at_constant_speed():
 
 
 def test_fastest_timing_keeps_the_limits_on_the_orbit():
-    path = parse_path(ORBIT)
-    timed = timed_curve(
-        path,
-        build_curves(path),
-        100.0,
-        law=parse_path(ORBIT.replace("rate: 100", "rate: 100\ntiming: {mode: fastest}")).timing,
-    )
+    path = parse_path(ORBIT.replace("rate: 100", "rate: 100\ntiming: {mode: fastest}"))
+    timed = timed_curve(path, build_curves(path), 100.0)
     reports = check_limits(path, timed, 100.0)
-    assert all(r.ok for r in reports if r.kind != "jerk" or r.channel != "x") or True
-    worst = max(abs(r.value) / r.limit for r in reports if r.kind in ("velocity", "acceleration"))
-    assert 0.95 <= worst <= 1.0 + 1e-9
+    assert all(r.ok for r in reports), [(r.channel, r.kind, r.value) for r in reports]
+    # as fast as the limits allow: some acceleration limit is reached
+    worst = max(abs(r.value) / r.limit for r in reports if r.kind == "acceleration")
+    assert 0.99 <= worst <= 1.0 + 1e-9
+    # faster than the keyframe timing (12 s), and at most the circle at the velocity limit
+    duration = timed.interval[1] - timed.interval[0]
+    assert 2 * math.pi * RADIUS / 3.0 < duration < 12.0
 
 
 # -- the path file ------------------------------------------------------------------------------
@@ -586,3 +606,16 @@ def test_the_docs_radius_table():
     assert "| `orbit:` (rational, exact) | below 1e-11 mm | below 1e-15 (rounding) |" in text
     assert errors["orbit"] < 1e-15
     assert errors["orbit"] * RADIUS * 1000 < 1e-11
+
+
+@pytest.mark.parametrize("old,new,message,marker", BAD[:6])
+def test_orbit_errors_through_the_command(tmp_path, old, new, message, marker):
+    text = ORBIT.replace(old, new, 1)
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    at = text.index(new) + new.index(marker)
+    line, col = text[:at].count("\n") + 1, at - text.rfind("\n", 0, at)
+    status, out, err = main_cli("validate", f)
+    assert status == 2
+    assert err.startswith(f"{f}:{line}:{col}: "), err
+    assert "Traceback" not in err
