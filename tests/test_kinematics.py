@@ -138,7 +138,10 @@ def test_head_aim_puts_the_target_on_the_offset_view_axis(seed, nodal, height, r
     pose = head.fk(res.joints)
     to = target - pose.position  # independent check: the target is on the view axis, ahead
     cos = np.einsum("ij,ij->i", to, pose.view_axis) / np.linalg.norm(to, axis=1)
-    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < DEG
+    # away from the singularity (tilt within 1 deg of +-90, where pan is undefined and a
+    # sideways nodal offset cannot be aimed exactly: the singular-pose tests cover it)
+    clear = np.abs(np.abs(res.joints[:, 1]) - 90.0) > 1.0
+    assert np.degrees(np.arccos(np.clip(cos[clear], -1, 1))).max(initial=0.0) < DEG
     assert res.miss.max() < MM
     np.testing.assert_allclose(res.joints[:, 2], roll, atol=1e-12)
 

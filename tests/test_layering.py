@@ -19,11 +19,13 @@ import tomllib
 from tests.helpers import REPO
 
 STDLIB = set(sys.stdlib_module_names) | {"__future__"}
-CORE = ("errors", "model")
+CORE = ("errors", "units", "model")
 NUMERICS = (*CORE, "splines", "sampling", "orientation", "curves", "timing", "checks")
 #: room -> (rooms of motionpath it may import, third-party packages it may import)
 ROOMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "errors": ((), ()),
+    # what a unit's text means, with pint (imported on first use)
+    "units": (("errors",), ("pint",)),
     "model": (("errors",), ("numpy",)),
     "splines": (CORE, ("numpy",)),
     "sampling": ((*CORE, "splines"), ("numpy",)),
@@ -46,13 +48,16 @@ ROOMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "plotting": ((*NUMERICS, "io", "devices"), ("numpy", "matplotlib")),
 }
 #: packages that cost seconds or may be missing: never imported when a module is imported
-LAZY = {"serial", "dynamixel_sdk", "rtde_control", "rtde_receive", "matplotlib.pyplot", "pygltflib"}
+LAZY = {
+    "serial", "dynamixel_sdk", "rtde_control", "rtde_receive", "matplotlib.pyplot", "pygltflib",
+    "pint",
+}  # fmt: skip
 
 
 def room_of(path: Path) -> str:
     parts = path.relative_to(REPO / "motionpath").parts
     if len(parts) == 1:
-        return "errors" if parts[0] == "errors.py" else parts[0]
+        return Path(parts[0]).stem if parts[0] in ("errors.py", "units.py") else parts[0]
     if parts[:2] == ("devices", "drivers"):
         return "devices.drivers"
     return parts[0]

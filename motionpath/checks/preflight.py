@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motionpath.checks.axis_units import fit_units
 from motionpath.checks.continuity import (
     GroupKnotReport,
     KnotReport,
@@ -125,9 +126,10 @@ def preflight(
     frames: bool = False,
 ) -> Preflight:
     """The pre-flight report of `path` under `law` (default: its `timing:`) at `rate_hz` (see
-    `resolve_rate`), against `device`'s limits too when given. Raises InputError when the device
-    maps a name the path does not have or in another unit; limits exceeded are reported, not
-    raised (see `Preflight.refuse`)."""
+    `resolve_rate`), against `device`'s limits too when given (its axes in their channels'
+    units: `motionpath.checks.axis_units`; `Preflight.device` is that device). Raises InputError
+    when the device maps a name the path does not have, or a unit of another kind; limits
+    exceeded are reported, not raised (see `Preflight.refuse`)."""
     rate = resolve_rate(path, device, rate_hz, frames)
     curves = curves or build_curves(path)
     law = law or path.timing
@@ -137,6 +139,7 @@ def preflight(
     axis_limits: tuple[AxisLimits, ...] = ()
     if device is not None:
         _check_axis_map(stream_path, device)
+        device = fit_units(stream_path, device)
         axis_limits = tuple(combined_limits(stream_path, device))
     checked = _with_limits(stream_path, axis_limits)
     plain = len(path.channels)
@@ -179,13 +182,6 @@ def _check_axis_map(stream_path: Path, device: DeviceConfig) -> None:
                 key,
                 f"device axis {axis.channel!r} is not a channel of the path "
                 f"(path channels: {', '.join(names)})",
-            )
-        unit = stream_path.channel(axis.channel).unit
-        if axis.unit and unit and axis.unit != unit:
-            raise device.error(
-                key,
-                f"channel {axis.channel!r} is in {unit!r} in the path but the device file "
-                f"maps it as {axis.unit!r}",
             )
 
 

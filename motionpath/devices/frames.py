@@ -60,6 +60,7 @@ class FramePlan:
     time_s: np.ndarray
     positions: np.ndarray
     limits: list[AxisLimits]
+    device: DeviceConfig | None = None  # the device file as the pre-flight saw it (path units)
 
 
 @dataclass
@@ -85,7 +86,7 @@ def plan_frames(
     time_s = t0 + np.arange(count) / fps
     positions = plan.positions[:count].copy()  # rows before an off-grid end are on the grid
     return FramePlan(plan.channels, plan.units, float(fps), np.arange(count), time_s, positions,
-                     plan.limits)  # fmt: skip
+                     plan.limits, report.device)  # fmt: skip
 
 
 def shell_hook(command: str, timeout_s: float | None = None) -> FrameHook:

@@ -198,10 +198,15 @@ def stream_path(
     _refuse_overwriting_inputs(log_path, path.source, config.source)
     if frames:
         plan: StreamPlan | FramePlan = plan_frames(path, config, law=law)
-        check_settle_speeds(driver, plan.limits)  # a dry run checks it too
+        fitted = plan.device
     else:
         report = report or preflight(path, config, rate_hz=rate_hz, law=law)
         plan = StreamPlan.from_preflight(report)
+        fitted = report.device
+    if fitted is not None and fitted is not config:  # axes converted to the path's units
+        driver, config = prepare_device(fitted)
+    if frames:
+        check_settle_speeds(driver, plan.limits)  # a dry run checks it too
     check_opening(driver, plan)
     say = notify or (lambda _text: None)
     if not frames:

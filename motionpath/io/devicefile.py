@@ -16,6 +16,7 @@ from motionpath.io.schema import (
     MAX_RATE_HZ,
     check_keys,
     kind_of,
+    located_unit,
     number,
     parse_limits,
     require_map,
@@ -25,6 +26,7 @@ from motionpath.io.schema import (
 from motionpath.io.yaml_source import YList, YMap, parse_yaml, read_yaml_file
 from motionpath.model.device import Approach, AxisMap, DeviceConfig, StopMode
 from motionpath.model.limits import Limits
+from motionpath.units import canonical
 
 TOP_KEYS = (
     "name", "driver", "port", "settings", "rate", "spin_ms", "feedback_every", "following_error",
@@ -263,6 +265,7 @@ def _axes(root: YMap) -> tuple[AxisMap, ...]:
         unit = spec.get("unit", "")
         if not isinstance(unit, str):
             raise PathFileError(f"{what}: unit must be text, got {kind_of(unit)}", spec.at("unit"))
+        unit = located_unit(spec, unit, what)
         scale = _scale(spec, what, unit)
         offset = number(spec, "zero", f"{what} zero") if "zero" in spec else 0.0
         limits = (
@@ -286,14 +289,14 @@ def _scale(spec: YMap, what: str, unit: str) -> float:
             spec.key_locs["scale"],
         )
     if "ticks_per_rev" in spec:
-        if unit not in UNITS_PER_REV:
+        if canonical(unit) not in UNITS_PER_REV:
             raise PathFileError(
                 f"{what}: ticks_per_rev needs an angular unit (one of: "
                 f"{', '.join(UNITS_PER_REV)}), got unit {unit!r}",
                 spec.at("unit") if "unit" in spec else spec.key_locs["ticks_per_rev"],
             )
         tpr = number(spec, "ticks_per_rev", f"{what} ticks_per_rev", positive=True)
-        base = tpr / UNITS_PER_REV[unit]
+        base = tpr / UNITS_PER_REV[canonical(unit)]
     elif "scale" in spec:
         base = number(spec, "scale", f"{what} scale (device units per path unit)")
         if base == 0:

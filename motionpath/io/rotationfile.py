@@ -44,6 +44,7 @@ from motionpath.orientation import (
 )
 from motionpath.orientation.conversions import check_euler_seq
 from motionpath.orientation.rotation_curve import key_curve
+from motionpath.units import canonical
 
 ROTATION_KEYS = ("form", "degrees", "interpolation", "output", "limits")
 LOOK_AT_KEYS = ("camera", "target", "point", "pan", "tilt", "roll", "roll_lock", "over_the_top")
@@ -344,7 +345,7 @@ def _look_at(root: YMap, chan: dict, chan_locs: dict) -> LookAt:
         if name in produced.values() or name in [p.name for p in produced.values()]:
             raise PathFileError(f"look_at {key}: {name!r} is produced twice", m.at(key))
         _, unit, limits, interp, wrap = chan[name]
-        if unit.strip().lower() not in ("deg", "degree", "degrees"):
+        if canonical(unit) != "deg":
             raise PathFileError(
                 f"look_at {key}: channel {name!r} must have unit deg, got {unit!r}",
                 chan_locs.get(name, m.at(key)),

@@ -7,7 +7,7 @@ import difflib
 import math
 from typing import Any
 
-from motionpath.errors import PathFileError, SourceLocation
+from motionpath.errors import InputError, PathFileError, SourceLocation
 from motionpath.io.yaml_source import YList, YMap
 from motionpath.model.limits import KINDS, Limits
 from motionpath.model.path import Interpolation
@@ -16,6 +16,7 @@ from motionpath.splines.bspline import KNOT_RULES
 from motionpath.splines.families import APPROXIMATING
 from motionpath.splines.nurbs import DEGREES, WEIGHT_RANGE
 from motionpath.splines.tangents import ENDS
+from motionpath.units import check_unit
 
 #: Keyframe fields that are not channel names.
 KEYFRAME_KEYS = (
@@ -121,6 +122,15 @@ def magnitude_text(value: Any) -> str:
     if isinstance(value, int) and abs(value) >= 10**40:
         return f"a number with {len(str(abs(value)))} digits"
     return f"{value:g}"
+
+
+def located_unit(spec: YMap, unit: str, what: str) -> str:
+    """`unit` (the text under spec's `unit:`) if it is a unit (`motionpath.units`), else a
+    PathFileError at it: the unit rule of path and device files alike."""
+    try:
+        return check_unit(unit)
+    except InputError as exc:
+        raise PathFileError(f"{what}: {exc}", spec.at("unit")) from None
 
 
 def number(

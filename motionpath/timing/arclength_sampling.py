@@ -77,9 +77,12 @@ class ArcLengthSampler:
         self.max_error = max(self.max_error, float(err.max()))
 
     def summary(self) -> str:
-        last = f" (last step {self.last_step:.6g})" if self.last_short else ""
+        path = self.curves.path
+        unit = path.channel(path.groups[self.group][0]).unit
+        u = f" {unit}" if unit else ""
+        last = f" (last step {self.last_step:.6g}{u})" if self.last_short else ""
         return (
-            f"arc length {self.length:.10g} along group {self.group!r}: {self.count} samples "
-            f"every {self.step:g}{last}; arc-step error {self.max_error:.2e} of the step "
+            f"arc length {self.length:.10g}{u} along group {self.group!r}: {self.count} samples "
+            f"every {self.step:g}{u}{last}; arc-step error {self.max_error:.2e} of the step "
             f"(target 1e-9)"
         )
