@@ -21,6 +21,7 @@ COMMANDS = (
     ("demo", "demo"),
     ("export", "export"),
     ("import", "importfile"),
+    ("completion", "completion"),
 )
 
 DESCRIPTION = """\
@@ -46,14 +47,15 @@ docs/path-format.md."""
 
 def build_parser() -> argparse.ArgumentParser:
     from motionpath import __version__
+    from motionpath_cli.commands._common import HelpFormatter
 
     parser = argparse.ArgumentParser(
         prog="motionpath",
         description=DESCRIPTION,
         epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"motionpath {__version__}")
+    parser.add_argument("-V", "--version", action="version", version=f"motionpath {__version__}")
     parser.add_argument(
         "--traceback",
         action="store_true",
@@ -82,15 +84,16 @@ def _parser() -> argparse.ArgumentParser:
 def _main(argv: list[str] | None) -> int:
     parser = _parser()
     argv = list(sys.argv[1:] if argv is None else argv)
-    # `motionpath sim NAME [options] -- [simulator options]`: what follows `--` is passed on
+    # `motionpath sim NAME [options] -- [simulator options]`: what follows `--` goes to the
+    # simulator; for every other command `--` ends the options, as argparse has it
+    # (`motionpath validate -- -odd.yaml`). The top-level options take no value, so the command
+    # is the first word before `--` that is not an option.
     passthrough: list[str] = []
-    if "--" in argv:
-        cut = argv.index("--")
+    cut = argv.index("--") if "--" in argv else len(argv)
+    if next((a for a in argv[:cut] if not a.startswith("-")), None) == "sim" and cut < len(argv):
         argv, passthrough = argv[:cut], argv[cut + 1 :]
     args = parser.parse_args(argv)
     args.passthrough = passthrough
-    if passthrough and args.command != "sim":
-        parser.error(f"arguments after `--` are for `motionpath sim` only: {' '.join(passthrough)}")
     if not args.command:
         parser.print_help()
         return ExitStatus.INVALID_INPUT

@@ -277,7 +277,7 @@ def test_missed_deadlines_are_told_apart_by_cause_and_logged() -> None:
     assert summary["stall_max_ms"] == pytest.approx(35, abs=0.1)
     events = [line for line in out.getvalue().splitlines() if "stall:" in line]
     assert len(events) == 1
-    assert "did not run for 35.00 ms" in events[0] and "3 sample(s) skipped" in events[0]
+    assert "did not run for 35.00 ms" in events[0] and "3 deadlines missed" in events[0]
     slow = [line for line in out.getvalue().splitlines() if "slow cycle:" in line]
     assert len(slow) == 1 and "its send 16.00 ms; sent late" in slow[0]
 

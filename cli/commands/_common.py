@@ -3,10 +3,56 @@
 from __future__ import annotations
 
 import argparse
+import re
+
+from motionpath.model.text import plural  # noqa: F401 (the commands' one word-count helper)
+
+#: what an argument's value completes to in the shell (`motionpath completion`, which turns it
+#: into shtab's): a file (path files, outputs, logs, ports) or a folder
+FILES, FOLDERS = "files", "folders"
+
+
+def completes(action: argparse.Action, what: str = FILES) -> argparse.Action:
+    """Mark `action` as taking a file (or a folder) name, for shell completion."""
+    action.completes = what
+    return action
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Prose paragraphs wrapped to the terminal; indented lines (examples, lists) as written.
+
+    A paragraph is a run of lines that do not start with a space; it is refilled to the
+    terminal's width (argparse's). A line that starts with a space is kept as it is, so an
+    epilog's example commands stay whole and can be copied."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        out: list[str] = []
+        prose: list[str] = []
+
+        def flush() -> None:
+            if prose:
+                words = re.sub(r"\s+", " ", " ".join(prose)).strip()
+                out.append(super(HelpFormatter, self)._fill_text(words, width, indent))
+                prose.clear()
+
+        for line in text.splitlines():
+            if line.strip() and not line[0].isspace():
+                prose.append(line)
+                if line.endswith(":"):  # "examples:" heads what follows
+                    flush()
+                continue
+            flush()
+            out.append(indent + line if line.strip() else "")
+        flush()
+        return "\n".join(out)
 
 
 def add_path_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", metavar="FILE", help="path file (YAML), see docs/path-format.md")
+    completes(
+        parser.add_argument(
+            "file", metavar="FILE", help="path file (YAML), see docs/path-format.md"
+        )
+    )
 
 
 def add_rate_argument(parser: argparse.ArgumentParser) -> None:
@@ -71,8 +117,3 @@ def warn_limits(report) -> None:
 
     for r in report.failures:
         print(f"motionpath: warning: limit exceeded: {r.describe()}", file=sys.stderr)
-
-
-def plural(count: int, noun: str, many: str | None = None) -> str:
-    """'1 channel', '2 channels' ('1 missed deadline', '3 missed deadlines')."""
-    return f"{count} {noun if count == 1 else many or noun + 's'}"

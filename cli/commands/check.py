@@ -7,9 +7,11 @@ import json
 
 from motionpath.model.limits import with_suffix
 from motionpath_cli.commands._common import (
+    HelpFormatter,
     add_fastest_argument,
     add_path_argument,
     add_rate_argument,
+    completes,
     plural,
 )
 
@@ -25,19 +27,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         "counts as jerk |jump| * rate. Exit 0 within limits, 1 when a limit is "
         "exceeded, 2 on invalid input. A device file (one with `driver:`) is validated "
         "as `stream` would, its settings and axis map by the driver, without opening it.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
         epilog="examples:\n  motionpath check configs/robot-joints.yaml\n"
         "  motionpath check configs/slider-pan-tilt.yaml --json | jq .ok\n"
         "  motionpath check configs/devices/sim-pan-tilt.yaml",
     )
     add_path_argument(p)
     add_rate_argument(p)
-    p.add_argument(
+    device = p.add_argument(
         "--device",
         metavar="DEVICE.yaml",
         help="check against this device's limits too, and the samples it would be sent, exactly "
         "as `stream` does before it moves (default rate: the device file's)",
     )
+    completes(device)
     p.add_argument("--json", action="store_true", help="machine-readable report on stdout")
     add_fastest_argument(p)
     p.set_defaults(run=run)
@@ -47,11 +50,16 @@ def run(args: argparse.Namespace) -> int:
     from motionpath.io.yaml_source import read_yaml_file
     from motionpath_cli.commands._common import load_preflight
     from motionpath_cli.commands.check_device import check_device_file, is_device_file
+    from motionpath_cli.progress import Busy
 
-    root = read_yaml_file(args.file)
-    if is_device_file(root):
+    with Busy(f"reading {args.file}") as busy:  # a 10,000-key path takes seconds
+        root = read_yaml_file(args.file)
+        device_file = is_device_file(root)
+        if not device_file:
+            busy.stage(f"checking {args.file}")
+            report = load_preflight(args, root=root)
+    if device_file:
         return check_device_file(args.file, root, args.json)
-    report = load_preflight(args, root=root)
     path, rate, limits, ok = report.path, report.rate_hz, list(report.limits), report.ok
     knots, groups, oriented = report.knots, report.groups, report.oriented
     rot_knots, jumps, timed = report.rotation_knots, report.stream_jumps, report.timed
@@ -153,16 +161,16 @@ def _with_timing(text: str, timed, jumps, path) -> str:
             f"{j.kind} jump {j.size:+.6g} {with_suffix(j.unit, j.kind)} at a {j.cause}; {j.remedy}"
         )
     if len(jumps) > len(shown):
-        head.append(f"  ... {len(jumps) - len(shown)} smaller jumps not listed (see --json)")
+        head.append(
+            f"  ... {plural(len(jumps) - len(shown), 'smaller jump')} not listed (see --json)"
+        )
     head.append("")
     marker = "limits (worst case of each)"
     i = text.index(marker)
     return text[:i] + "\n".join(head) + "\n" + text[i:]
 
 
-def render_text(
-    file, path, rate, knots, groups, limits, ok, oriented=None, rot_knots=()
-) -> str:
+def render_text(file, path, rate, knots, groups, limits, ok, oriented=None, rot_knots=()) -> str:
     lo, hi = path.interval
     units = {c.name: c.unit for c in path.channels}
     units.update(oriented.units() if oriented is not None else {})
@@ -196,9 +204,7 @@ def render_text(
         u = units[k.rotation]
         jump = f"  |{kind.replace('_', ' ')} jump| {k.jumps[kind]:.6g} {u}/s" if kind else ""
         jump += "^2" if kind == "angular_acceleration" else ""
-        out.append(
-            f"  rotation {k.rotation} at t={k.time_s:.4f} s key {k.keyframe}: {k.cls}{jump}"
-        )
+        out.append(f"  rotation {k.rotation} at t={k.time_s:.4f} s key {k.keyframe}: {k.cls}{jump}")
     out.append("")
     out.append("limits (worst case of each)")
     if not limits:

@@ -49,7 +49,11 @@ def check_device_file(file: str, root: Any, as_json: bool) -> int:
         return 0
     rate = f"{config.rate_hz:g} Hz" if config.rate_hz else "the driver's default rate"
     every = config.feedback_every
-    feedback = f"feedback every {every} cycle(s)" if every else "no feedback"
+    feedback = (
+        "no feedback"
+        if not every
+        else "feedback every " + ("cycle" if every == 1 else f"{every} cycles")
+    )
     lines = [
         f"{file}: device file OK: {config.name or '(unnamed)'}, driver {config.driver} on "
         f"{config.port or '(no port)'}, {rate}, {feedback}, "

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from motionpath_cli.commands._common import FOLDERS, HelpFormatter, completes
+
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 EXAMPLE = CONFIGS / "pan-tilt-head.yaml"
 SIM_DEVICE = CONFIGS / "devices" / "sim-pan-tilt.yaml"
@@ -12,16 +14,25 @@ SIM_DEVICE = CONFIGS / "devices" / "sim-pan-tilt.yaml"
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "demo", help="run the main job on the built-in example",
+        "demo",
+        help="run the main job on the built-in example",
         description="Run, on the example pan/tilt path, the commands a user runs: check it, "
-                    "sample it to CSV, plot its motion profile, stream it live to a simulated "
-                    "pan/tilt head (two Dynamixel servos speaking Protocol 2.0 on a pty) with a "
-                    "log, and plot the log: commanded vs measured. Each command is printed "
-                    "before it runs. Nothing here needs hardware.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="example:\n  motionpath demo --out demo-out")
-    p.add_argument("--out", default="demo-out", metavar="DIR",
-                   help="folder for the outputs (default: demo-out)")
+        "sample it to CSV, plot its motion profile, stream it live to a simulated "
+        "pan/tilt head (two Dynamixel servos speaking Protocol 2.0 on a pty) with a "
+        "log, and plot the log: commanded vs measured. Each command is printed "
+        "before it runs. Nothing here needs hardware.",
+        formatter_class=HelpFormatter,
+        epilog="example:\n  motionpath demo --out demo-out",
+    )
+    completes(
+        p.add_argument(
+            "--out",
+            default="demo-out",
+            metavar="DIR",
+            help="folder for the outputs (default: demo-out)",
+        ),
+        FOLDERS,
+    )
     p.set_defaults(run=run)
 
 

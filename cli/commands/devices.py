@@ -7,6 +7,8 @@ import argparse
 import json
 import sys
 
+from motionpath_cli.commands._common import completes, plural
+
 #: USB vendor[:product] -> what is usually behind it.
 LOOKS_LIKE = {
     "0403:6014": "FTDI FT232H: a ROBOTIS U2D2 (Dynamixel)",
@@ -33,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "answers; the time it takes at most is printed first. Exit 1 if nothing answers.",
     )
     p.add_argument("--json", action="store_true", help="machine-readable list on stdout")
-    p.add_argument("--scan", metavar="PORT", help="find the Dynamixel servos on PORT")
+    completes(p.add_argument("--scan", metavar="PORT", help="find the Dynamixel servos on PORT"))
     p.add_argument(
         "--baud",
         type=_bauds,
@@ -131,7 +133,7 @@ def scan(args: argparse.Namespace) -> int:
         for p in protocols
     )  # fmt: skip
     bound = dxl.scan_time_s(bauds, protocols, ids_v1)
-    print(f"scanning {args.scan}: {len(bauds)} baud rate(s) x {what}; about {bound:.0f} s",
+    print(f"scanning {args.scan}: {plural(len(bauds), 'baud rate')} x {what}; about {bound:.0f} s",
           file=sys.stderr)  # fmt: skip
 
     def progress(baud: int, protocol: float, hits: list) -> None:

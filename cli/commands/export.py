@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from motionpath_cli.commands._common import add_path_argument, positive_float
+from motionpath_cli.commands._common import (
+    HelpFormatter,
+    add_path_argument,
+    completes,
+    plural,
+    positive_float,
+)
 
 FORMATS = ("chan", "dragonframe", "gltf", "glb")
 #: Output extensions that name a format.
@@ -19,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "sampled at every whole frame under the path's time law; glTF keeps every cubic "
         "segment exactly (CUBICSPLINE). Which channels make a camera: docs/interop.md. "
         "A file is replaced only when complete.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
         epilog="examples:\n"
         "  motionpath export configs/virtual-camera.yaml --format chan --fps 24 -o move.chan\n"
         "  motionpath export configs/slider-pan-tilt.yaml --format dragonframe --fps 24 "
@@ -27,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  motionpath export configs/virtual-camera.yaml -o move.gltf",
     )
     add_path_argument(p)
-    p.add_argument("-o", "--output", metavar="OUT", required=True, help="output file")
+    completes(p.add_argument("-o", "--output", metavar="OUT", required=True, help="output file"))
     p.add_argument(
         "--format", choices=FORMATS, help="default: from OUT's extension (.chan .txt .gltf .glb)"
     )
@@ -148,7 +154,8 @@ def run(args: argparse.Namespace) -> int:
             write_raw_move(out, values)
         what = f"columns {', '.join(names)}"
     print(
-        f"motionpath: {args.output}: {frames.size} frames ({frames[0]:g}..{frames[-1]:g} at "
+        f"motionpath: {args.output}: {plural(frames.size, 'frame')} "
+        f"({frames[0]:g}..{frames[-1]:g} at "
         f"{fps:g} fps), {what}",
         file=sys.stderr,
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from motionpath_cli.commands._common import HelpFormatter, completes, plural
 from motionpath_cli.commands.export import add_rate_options, format_of
 
 EXTENSIONS = {".chan": "chan", ".csv": "csv", ".gltf": "gltf", ".glb": "gltf"}
@@ -17,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "key per kept row (--every N keeps every Nth, and the last); a glTF animation becomes "
         "keys whose curves equal the glTF's exactly (docs/interop.md). The path file written "
         "is validated before it replaces OUT; nothing is written on an error.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
         epilog="examples:\n"
         "  motionpath export configs/virtual-camera.yaml --format chan --fps 24 -o move.chan\n"
         "  motionpath import move.chan --fps 24 -o move.yaml\n"
@@ -26,8 +27,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  motionpath import samples.csv --interpolation linear --every 10 -o move.yaml\n"
         "  motionpath import configs/blender-camera.gltf --node Camera -o move.yaml",
     )
-    p.add_argument("file", metavar="SOURCE", help=".chan, .csv, .gltf or .glb")
-    p.add_argument("-o", "--output", metavar="OUT", default="-", help="path file (default: stdout)")
+    completes(p.add_argument("file", metavar="SOURCE", help=".chan, .csv, .gltf or .glb"))
+    completes(
+        p.add_argument(
+            "-o", "--output", metavar="OUT", default="-", help="path file (default: stdout)"
+        )
+    )
     p.add_argument("--format", choices=("chan", "csv", "gltf"), help="default: SOURCE's extension")
     add_rate_options(p, "table's frames play at")
     p.add_argument(
@@ -115,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         out.write(text)
     lo, hi = path.interval
     print(
-        f"motionpath: {target}: {len(path.keyframe_time_s)} keyframes, {lo:g}..{hi:g} s, "
+        f"motionpath: {target}: {plural(len(path.keyframe_time_s), 'keyframe')}, {lo:g}..{hi:g} s, "
         f"channels {', '.join(path.channel_names)}"
         + (f", rotations {', '.join(r.name for r in path.rotations)}" if path.rotations else ""),
         file=sys.stderr,

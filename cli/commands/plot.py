@@ -6,7 +6,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path as FsPath
 
-from motionpath_cli.commands._common import add_fastest_argument, add_rate_argument
+from motionpath_cli.commands._common import (
+    HelpFormatter,
+    add_fastest_argument,
+    add_rate_argument,
+    completes,
+)
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
 VIEWS = ("profile", "path", "orientation")
@@ -30,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "current directory: <FILE stem>-profile.png, <FILE stem>-path.png or\n"
         "<LOG stem>-log.png. With --show the figure opens in a window instead (and is\n"
         "written too only if -o is given). A file is replaced only when complete.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
         epilog="examples:\n"
         "  motionpath plot configs/pan-tilt-head.yaml                 # pan-tilt-head-profile.png\n"
         "  motionpath plot configs/robot-joints.yaml --channels j1,j2 -o joints.svg\n"
@@ -38,10 +43,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  motionpath plot configs/pan-tilt-head.yaml --group pan,tilt  # ad-hoc group\n"
         "  motionpath plot --log run.csv -o following.png           # a stream's --log",
     )
-    p.add_argument(
-        "file", metavar="FILE", nargs="?", help="path file (YAML), see docs/path-format.md"
+    completes(
+        p.add_argument(
+            "file", metavar="FILE", nargs="?", help="path file (YAML), see docs/path-format.md"
+        )
     )
-    p.add_argument("-o", "--output", metavar="OUT", help="figure file (.png, .svg or .pdf)")
+    completes(
+        p.add_argument("-o", "--output", metavar="OUT", help="figure file (.png, .svg or .pdf)")
+    )
     p.add_argument(
         "--format",
         choices=FIGURE_FORMATS,
@@ -61,7 +70,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "default: every group of the file)",
     )
     p.add_argument("--hull", action="store_true", help="path view: draw the convex hull")
-    p.add_argument("--log", metavar="STREAM_LOG", help="plot a stream log instead of a path file")
+    completes(
+        p.add_argument(
+            "--log", metavar="STREAM_LOG", help="plot a stream log instead of a path file"
+        )
+    )
     p.add_argument("--dpi", type=_dpi, default=100, help="PNG resolution (default: 100)")
     p.add_argument("--show", action="store_true", help="open the figure in a window")
     p.set_defaults(run=run)
@@ -97,20 +110,27 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.file is None) == (args.log is None):
         raise InputError("give a path FILE or --log STREAM_LOG (one of them)")
-    fmt = figure_format(args.output, args.format)
-    if args.log is not None:
-        fig, stem = _log_figure(args), FsPath(args.log).stem + "-log"
-    else:
-        fig, stem = _path_figure(args)
-    output = args.output
-    if output is None and not args.show:
-        output = f"{stem}.{fmt}"
-    if output is not None:
-        from motionpath.plotting.style import save_figure
-        from motionpath_cli.output import atomic_output
+    from motionpath_cli.progress import Busy
 
-        with atomic_output(output, binary=True) as stream:
-            save_figure(fig, stream, fmt, dpi=args.dpi)
+    fmt = figure_format(args.output, args.format)
+    if args.show and args.output is None and not _has_display():  # before any work
+        raise InputError("no display to --show on: give -o OUT to write the figure to a file")
+    with Busy(f"checking {args.file or args.log}") as busy:  # a 10,000-key path takes seconds
+        if args.log is not None:
+            fig, stem = _log_figure(args), FsPath(args.log).stem + "-log"
+        else:
+            fig, stem = _path_figure(args, busy)
+        output = args.output
+        if output is None and not args.show:
+            output = f"{stem}.{fmt}"
+        if output is not None:
+            from motionpath.plotting.style import save_figure
+            from motionpath_cli.output import atomic_output
+
+            busy.stage(f"writing {output}")
+            with atomic_output(output, binary=True) as stream:
+                save_figure(fig, stream, fmt, dpi=args.dpi)
+    if output is not None:
         if output != "-":
             import sys
 
@@ -120,11 +140,13 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _path_figure(args: argparse.Namespace):
+def _path_figure(args: argparse.Namespace, busy=None):
     from motionpath.errors import InputError
     from motionpath_cli.commands._common import load_preflight
 
     report = load_preflight(args)
+    if busy is not None:
+        busy.stage(f"drawing {args.file}")
     path, curve, rate = report.path, report.timed, report.rate_hz
     key_t = curve.time_at(path.keyframe_time_s)  # the keys in the time the machine runs
     stem = FsPath(args.file).stem
@@ -175,12 +197,20 @@ def _split(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
 
+def _has_display() -> bool:
+    """Whether matplotlib's backend opens windows (not a file-only one: Agg in a headless
+    session)."""
+    import matplotlib.pyplot as plt
+
+    return plt.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo", "template")
+
+
 def _show(fig, wrote: bool) -> None:
     import sys
 
     import matplotlib.pyplot as plt
 
-    if plt.get_backend().lower() in ("agg", "pdf", "svg", "ps", "cairo", "template"):
+    if not _has_display():
         if wrote:  # the figure is in its file: say so, and that no window opened
             print("motionpath: no display to --show on; the figure is in the file", file=sys.stderr)
             return

@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 
 from motionpath_cli.commands._common import (
+    HelpFormatter,
     add_fastest_argument,
     add_path_argument,
     add_rate_argument,
-    positive_float,
+    completes,
 )
 from motionpath_cli.output import FORMATS
 
@@ -23,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(the last sample lands exactly on the last keyframe). Columns: t, then the "
         "channels in the file's order; with --derivatives also <channel>.vel, "
         ".acc and .jerk (unit/s, /s^2, /s^3). A file is replaced only when complete.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
         epilog="examples:\n"
         "  motionpath sample configs/slider-pan-tilt.yaml            # CSV to stdout\n"
         "  motionpath sample configs/robot-joints.yaml --rate 500 -o joints.npz\n"
@@ -33,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_path_argument(p)
     add_rate_argument(p)
-    p.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
+    completes(p.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)"))
     p.add_argument(
         "--format", choices=FORMATS, help="output format (default: from OUT's extension, else csv)"
     )
@@ -48,7 +49,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--step along the group curve, `t` holding the time the path passes there",
     )
     p.add_argument(
-        "--step", type=positive_float, metavar="D", help="arc-length step (with --by arclength)"
+        "--step",
+        metavar="D",
+        help="arc-length step (with --by arclength), in the group's unit or with its own "
+        "(5mm, 0.5 m)",
     )
     p.add_argument(
         "--group",
@@ -132,8 +136,19 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _arclength_plan(path, curves, timed, args):
+    from motionpath.errors import InputError
     from motionpath.timing.arclength_sampling import ArcLengthSampler
     from motionpath.timing.laws import group_name
+    from motionpath.units import parse_quantity
 
     requested = args.group or path.timing.group
-    return ArcLengthSampler(curves, timed, group_name(path, requested), args.step)
+    group = group_name(path, requested)
+    unit = path.channel(path.groups[group][0]).unit  # a group's channels share one unit
+    try:
+        step = parse_quantity(args.step, unit)
+    except InputError as exc:
+        raise InputError(f"--step: {exc} (group {group!r} is in {unit or 'no unit'})") from None
+    if not step > 0:
+        raise InputError(f"--step must be positive, got {args.step}")
+    args.step = step
+    return ArcLengthSampler(curves, timed, group, step)

@@ -10,6 +10,7 @@ import signal
 import sys
 
 from motionpath.devices.simulators import known_simulators, simulator_args, start_simulator
+from motionpath_cli.commands._common import HelpFormatter
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Start a simulated device in its own process, print its address (the pty "
         "path or host:port to give as `port:` or `--port`) on one line, and run until Ctrl-C "
         "or SIGTERM. Arguments after `--` go to the simulator unchanged.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
         epilog="examples:\n  motionpath sim dynamixel --ids 1,2\n"
         '  motionpath sim dynamixel --ids 1,2,3 --faults "drop=0.05,overload=2@1.5s"\n'
         "  motionpath sim dynamixel -- --wire-model\n"
@@ -40,10 +41,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         sim_args = simulator_args(args.ids, args.faults, args.passthrough)
         with start_simulator(args.name, sim_args) as (proc, address):
-            print(address, flush=True)
-            print(f"simulator {args.name} running (pid {proc.pid}); Ctrl-C stops it",
-                  file=sys.stderr)
-            try:
+            try:  # from the address on, a stop is the normal end (a signal may come at once)
+                print(address, flush=True)
+                print(f"simulator {args.name} running (pid {proc.pid}); Ctrl-C stops it",
+                      file=sys.stderr, flush=True)  # fmt: skip
                 return proc.wait() and 1
             except KeyboardInterrupt:
                 return 0

@@ -7,8 +7,10 @@ import dataclasses
 import sys
 
 from motionpath_cli.commands._common import (
+    HelpFormatter,
     add_fastest_argument,
     add_path_argument,
+    completes,
     plural,
     positive_float,
 )
@@ -25,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "acceleration limits; a device fault stops at once as the device file says (on_fault). "
         "Exit 0 when the whole path was streamed, 1 on a limit, a fault or an early stop, "
         "2 on invalid input. The device-file format and the log format are in docs/devices.md.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
         epilog="examples:\n"
         "  motionpath stream configs/pan-tilt-head.yaml --device configs/devices/sim-pan-tilt.yaml"
         " --log run.csv\n"
@@ -35,14 +37,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  --port /dev/ttyUSB0, --port dynamixel:///dev/ttyUSB0?baud=1000000 (docs/devices.md)",
     )
     add_path_argument(p)
-    p.add_argument("--device", required=True, metavar="DEVICE.yaml", help="device file")
+    completes(p.add_argument("--device", required=True, metavar="DEVICE.yaml", help="device file"))
     p.add_argument(
         "--rate",
         type=positive_float,
         metavar="HZ",
         help="stream rate (default: the device file's `rate:`, else the path's, else 100)",
     )
-    p.add_argument("--log", metavar="OUT.csv", help="write every command and measurement here")
+    completes(
+        p.add_argument("--log", metavar="OUT.csv", help="write every command and measurement here")
+    )
     p.add_argument("--port", help="override the device file's port (e.g. a pty from `sim`)")
     p.add_argument(
         "--dry-run",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from motionpath_cli.commands._common import add_path_argument
+from motionpath_cli.commands._common import HelpFormatter, add_path_argument
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="check that a path file is valid",
         description="Read a path file and report the first problem as FILE:LINE:COL with the "
         "offending line. Exit 0 when valid, 2 when not.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=HelpFormatter,
         epilog="example:\n  motionpath validate configs/slider-pan-tilt.yaml",
     )
     add_path_argument(p)

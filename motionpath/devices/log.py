@@ -33,6 +33,7 @@ from typing import IO, Any
 import numpy as np
 
 from motionpath.errors import InputError
+from motionpath.model.text import plural
 
 FORMAT_LINE = "# motionpath stream log v1"
 KINDS = ("cmd", "meas")
@@ -183,7 +184,8 @@ def read_log(path: str | FsPath) -> LogData:
             if len(cells) != len(header):
                 if raw.endswith("\n"):
                     raise InputError(
-                        f"{path}:{lineno}: {len(cells)} cells, the header has {len(header)}"
+                        f"{path}:{lineno}: {plural(len(cells), 'cell')}, "
+                        f"the header has {len(header)}"
                     )
                 break  # a last line cut short by a crash
             try:

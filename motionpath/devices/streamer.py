@@ -42,6 +42,7 @@ from motionpath.devices.safety import check_position, plan_move, plan_stop
 from motionpath.errors import DeviceError, InputError, LimitExceededError
 from motionpath.model.device import DeviceConfig
 from motionpath.model.path import Path
+from motionpath.model.text import plural
 from motionpath.model.timing import TimeLaw
 
 #: Missed deadlines in a row after which the path is held and ramped back into (the machine has
@@ -528,7 +529,10 @@ class Streamer(PlanRunner):
         self._take_stalls()
         what = "; ".join(
             part
-            for part in (f"{skipped} sample(s) skipped" if skipped else "", "sent late" * late)
+            for part in (
+                f"{plural(skipped, 'deadline')} missed" if skipped else "",
+                "sent late" * late,
+            )
             if part
         )
         if pacer.woke_from_stall:

@@ -26,6 +26,7 @@ from motionpath.io.schema import (
     beta_number,
     check_keys,
     kind_of,
+    located_unit,
     number,
     parse_interpolation,
     parse_limits,
@@ -41,6 +42,7 @@ from motionpath.model.timing import EASE_SHAPES, KEYFRAMES, TIMING_MODES, Ease, 
 from motionpath.orientation.wrap import unwrap_keys
 from motionpath.splines import FAMILIES
 from motionpath.splines.nurbs import check_knot_vector
+from motionpath.units import canonical
 
 TOP_KEYS = (
     "name",
@@ -88,6 +90,7 @@ def _channels(root: YMap, default: Interpolation) -> list[tuple[str, str, Limits
             raise PathFileError(
                 f"unit of {what} must be text, got {kind_of(unit)}", spec.at("unit")
             )
+        unit = located_unit(spec, unit, what)
         limits = (
             parse_limits(spec["limits"], spec.at("limits"), name) if "limits" in spec else Limits()
         )
@@ -101,14 +104,7 @@ def _wrap_period(spec: YMap, unit: str, what: str) -> float | None:
     if "wrap" not in spec or spec["wrap"] is False:
         return None
     if spec["wrap"] is True:
-        period = {
-            "deg": 360.0,
-            "degree": 360.0,
-            "degrees": 360.0,
-            "rad": 2 * math.pi,
-            "radian": 2 * math.pi,
-            "radians": 2 * math.pi,
-        }.get(unit.strip().lower())
+        period = {"deg": 360.0, "rad": 2 * math.pi, "turn": 1.0, "rev": 1.0}.get(canonical(unit))
         if period is None:
             raise PathFileError(
                 f"{what}: `wrap: true` needs unit deg or rad; for unit "
@@ -697,7 +693,7 @@ def _check_duration(
         gname = timing.group or ("position" if "position" in groups else next(iter(groups)))
         members = [by_name[n] for n in groups[gname]]
         units = {c.name: c.unit for c in members if c.unit}
-        if len(set(units.values())) > 1:
+        if len({canonical(u) for u in units.values()}) > 1:
             listed = ", ".join(f"{n}: {u}" for n, u in units.items())
             raise PathFileError(
                 f"timing mode arclength measures along group {gname!r}, but its channels have "

@@ -23,7 +23,7 @@ from motionpath.curves.hulls import segment_hulls
 from motionpath.errors import InputError
 from motionpath.model.path import Path
 from motionpath.plotting.hull import convex_hull
-from motionpath.plotting.profile import keyframe_names, select_channels
+from motionpath.plotting.profile import keyframe_names, labelled_keys, select_channels
 from motionpath.plotting.style import (
     CONTROL_COLOR,
     SPEED_CMAP,
@@ -168,6 +168,8 @@ def _draw_group(
     norm = _speed_norm(speed)
     ctrl_t, ctrl, frames = control_points(path, curve, names, key_t)
     labels = [keyframe_names(path)[f] for f in frames]
+    shown = set(labelled_keys(len(labels)).tolist())  # the others keep their markers
+    labels = [text if i in shown else "" for i, text in enumerate(labels)]
     if len(names) == 1:
         pairs = [(None, 0)]
         xy_of = {(None, 0): (samples.time_s, pos[:, 0], ctrl_t, ctrl[:, 0])}
@@ -286,6 +288,8 @@ def _arrow(ax: Axes, x: np.ndarray, y: np.ndarray, m: int) -> None:
 def _label_points(ax: Axes, cx: np.ndarray, cy: np.ndarray, labels: list[str]) -> None:
     seen: dict[tuple[float, float], int] = {}
     for x, y, text in zip(cx, cy, labels, strict=True):
+        if not text:
+            continue
         key = (round(float(x), 9), round(float(y), 9))
         n = seen.get(key, 0)  # points that coincide (a closed loop's end) stack their labels
         seen[key] = n + 1

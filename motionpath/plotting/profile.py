@@ -58,6 +58,19 @@ def keyframe_names(path: Path) -> list[str]:
     return [lab if lab else f"k{i}" for i, lab in enumerate(path.keyframe_labels)]
 
 
+#: The most keyframe labels a panel gets: more cannot be read, and each costs the figure's
+#: layout a text extent (10,000 keys took minutes to draw). Every key keeps its line or marker.
+MAX_KEY_LABELS = 40
+
+
+def labelled_keys(count: int, at_most: int = MAX_KEY_LABELS) -> np.ndarray:
+    """Indices of the keys to label: all when they are few, else `at_most` evenly spread ones,
+    the first and the last among them."""
+    if count <= at_most:
+        return np.arange(count)
+    return np.unique(np.round(np.linspace(0, count - 1, at_most)).astype(int))
+
+
 def profile_figure(
     path: Path,
     curve: TimeCurve,
@@ -149,7 +162,9 @@ def _report(limits: Sequence[LimitReport], channel: str, kind: str) -> LimitRepo
 
 def _label_keyframes(ax: Axes, key_t: np.ndarray, names: list[str]) -> None:
     top = ax.secondary_xaxis("top")
-    top.set_xticks(key_t, names, fontsize=8, color="#555555")
+    shown = labelled_keys(len(key_t))
+    key_t = key_t[shown]
+    top.set_xticks(key_t, [names[i] for i in shown], fontsize=8, color="#555555")
     top.tick_params(length=2, pad=1)
     span = float(key_t[-1] - key_t[0]) or 1.0
     if len(key_t) > 1 and np.min(np.diff(key_t)) / span < 0.15:  # crowded: slant the labels

@@ -11,6 +11,7 @@ packet split over several reads is still one line.
 from __future__ import annotations
 
 import argparse
+import os
 import struct
 import sys
 from collections.abc import Iterator
@@ -19,7 +20,8 @@ from dataclasses import dataclass
 from . import protocol as p
 
 INSTRUCTIONS = {
-    value: name[5:] for name, value in vars(p).items()
+    value: name[5:]
+    for name, value in vars(p).items()
     if name.startswith("INST_") and isinstance(value, int)
 }
 
@@ -31,15 +33,27 @@ class CapturedPacket:
     packet: p.Packet
 
 
-def read_capture(lines: Iterator[str]) -> Iterator[CapturedPacket]:
+class CaptureError(ValueError):
+    """A line that is not `time_s dir hex`; the message names the line."""
+
+
+def read_capture(lines: Iterator[str], name: str = "capture") -> Iterator[CapturedPacket]:
     """Packets of a capture, in order of the chunk that completed them."""
     parsers = {"<": p.PacketParser(), ">": p.PacketParser()}
-    for line in lines:
+    for lineno, line in enumerate(lines, 1):
         if not line.strip() or line.startswith("#"):
             continue
-        time_text, direction, hex_text = line.split()
-        for pkt in parsers[direction].feed(bytes.fromhex(hex_text)):
-            yield CapturedPacket(float(time_text), direction, pkt)
+        try:
+            time_text, direction, hex_text = line.split()
+            time_s, data = float(time_text), bytes.fromhex(hex_text)
+            parser = parsers[direction]
+        except (ValueError, KeyError):
+            raise CaptureError(
+                f"{name}:{lineno}: not a capture line (time_s, < or >, hex bytes): "
+                f"{line.strip()[:60]!r}"
+            ) from None
+        for pkt in parser.feed(data):
+            yield CapturedPacket(time_s, direction, pkt)
 
 
 def describe(pkt: p.Packet) -> str:
@@ -70,15 +84,29 @@ def describe(pkt: p.Packet) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m motionpath_simulators.dynamixel.capture",
-                                     description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m motionpath_simulators.dynamixel.capture",
+        description=__doc__.splitlines()[0],
+    )
     parser.add_argument("file")
     args = parser.parse_args(argv)
     t0 = None
-    with open(args.file) as f:
-        for item in read_capture(f):
-            t0 = item.time_s if t0 is None else t0
-            print(f"{item.time_s - t0:10.6f} {item.direction} {describe(item.packet)}")
+    try:
+        with open(args.file, encoding="ascii") as f:
+            for item in read_capture(f, args.file):
+                t0 = item.time_s if t0 is None else t0
+                print(f"{item.time_s - t0:10.6f} {item.direction} {describe(item.packet)}")
+        sys.stdout.flush()  # a reader that left shows here, not at exit
+    except BrokenPipeError:  # `... capture bus.txt | head`: the reader left, not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except OSError as exc:
+        print(f"{parser.prog}: cannot read {args.file}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except (CaptureError, UnicodeDecodeError) as exc:
+        text = exc if isinstance(exc, CaptureError) else f"{args.file}: not a text capture"
+        print(f"{parser.prog}: {text}", file=sys.stderr)
+        return 2
     return 0
 
 

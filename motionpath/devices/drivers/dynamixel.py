@@ -59,6 +59,7 @@ from motionpath.devices.base import Capabilities, TransientDeviceError, Transien
 from motionpath.devices.drivers.configured import ConfiguredDevice
 from motionpath.errors import DeviceError
 from motionpath.model.device import DeviceConfig, StopMode
+from motionpath.model.text import plural
 
 ADDR_MODEL = 0
 ADDR_RETURN_DELAY = 9
@@ -735,7 +736,7 @@ class DynamixelDevice(ConfiguredDevice):
             self._check_result(sdk.BROADCAST_ID, result, "in the fast sync read (all servos)")
         raw = bytes(raw)
         if len(raw) < block * len(self.ids):
-            raise TransientDeviceError(f"fast sync read: short reply ({len(raw)} bytes)")
+            raise TransientDeviceError(f"fast sync read: short reply ({plural(len(raw), 'byte')})")
         out = {}
         for i in range(len(self.ids)):
             chunk = raw[i * block : (i + 1) * block]

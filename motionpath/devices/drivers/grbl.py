@@ -61,6 +61,7 @@ from motionpath.devices.drivers.grbl_codes import alarm_text, error_text
 from motionpath.devices.drivers.serialio import LineReader, SerialDevice
 from motionpath.errors import DeviceError, LimitExceededError
 from motionpath.model.device import DeviceConfig, StopMode
+from motionpath.model.text import plural
 
 AXIS_LETTERS = "XYZABC"
 STANDARD_AXIS_LETTERS = "XYZ"  # a standard GRBL 1.1 build (N_AXIS 3)
@@ -313,7 +314,8 @@ class GrblDevice(SerialDevice):
         if self._inflight and now - self._last_ack_s > self.ack_timeout_s:
             raise self._fault(
                 f"GRBL acknowledged nothing for {self.ack_timeout_s:g} s with "
-                f"{len(self._inflight)} lines outstanding (first: {self._inflight[0][1]!r}): "
+                f"{plural(len(self._inflight), 'line')} outstanding "
+                f"(first: {self._inflight[0][1]!r}): "
                 "bytes were lost on the serial line, or the controller hangs"
             )
 
@@ -693,8 +695,9 @@ class GrblDevice(SerialDevice):
         if not self._drain():
             raise self._fault(f"GRBL did not finish the queued moves within "
                               f"{self.drain_timeout_s:g} s")  # fmt: skip
-        self._event(f"GRBL: queue done ({self.lines_sent} lines sent, {self.lines_coalesced} "
-                    "samples merged into longer lines)")  # fmt: skip
+        self._event(f"GRBL: queue done ({plural(self.lines_sent, 'line')} sent, "
+                    f"{plural(self.lines_coalesced, 'sample')} merged into longer "
+                    "lines)")  # fmt: skip
         return True
 
     # ----- stopping --------------------------------------------------------------------------

@@ -34,6 +34,7 @@ from motionpath.devices.base import Capabilities, TransientDeviceError, Transien
 from motionpath.devices.drivers.serialio import SerialDevice, link_errors, read_exactly
 from motionpath.errors import DeviceError
 from motionpath.model.device import DeviceConfig, StopMode
+from motionpath.model.text import plural
 
 SET_TARGET = 0x84
 SET_SPEED = 0x87
@@ -214,7 +215,8 @@ class MaestroDevice(SerialDevice):
         reply = self._read_exactly(count)
         if len(reply) < count:
             raise TransientTimeoutError(
-                f"Maestro: {len(reply)} of {count} reply bytes within {self.reply_timeout_s:g} s"
+                f"Maestro: {len(reply)} of {plural(count, 'reply byte')} within "
+                f"{self.reply_timeout_s:g} s"
             )
         errors = reply[-2] | (reply[-1] << 8)
         if errors & ~SERIAL_ERROR_MASK:

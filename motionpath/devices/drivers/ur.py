@@ -105,6 +105,7 @@ from motionpath.devices.drivers.ur_client import (
 )
 from motionpath.errors import DeviceError
 from motionpath.model.device import DeviceConfig, StopMode
+from motionpath.model.text import plural
 
 CLIENT_HINT = "the ur driver needs the ur_rtde client: pip install ur-rtde"
 JOINT_AXES = ("base", "shoulder", "elbow", "wrist1", "wrist2", "wrist3")
@@ -263,7 +264,8 @@ class UrDevice(ConfiguredDevice):
             if len(config.axes) != 6:
                 raise DeviceError(
                     f"the ur driver streams all six joints or the whole TCP pose; the device "
-                    f"file maps {len(config.axes)} axes ({', '.join(config.channels)})"
+                    f"file maps {plural(len(config.axes), 'axis', 'axes')} "
+                    f"({', '.join(config.channels)})"
                 )
             order = []
             for a in config.axes:
@@ -534,7 +536,9 @@ class UrDevice(ConfiguredDevice):
             self.send(target)
             holds += 1
             self.clock.sleep(self.servo_time_s)
-        self._event(f"ur: held the last sample for {holds} more cycles: within {error:.3g} of it")
+        self._event(
+            f"ur: held the last sample for {plural(holds, 'more cycle')}: within {error:.3g} of it"
+        )
         return True
 
     def decelerate(self) -> None:
