@@ -134,6 +134,12 @@ def path_cmds(log) -> tuple[np.ndarray, np.ndarray]:
     return sample[keep], values[keep]
 
 
+def servo_sends(log) -> int:
+    """The servo commands the stream logged: its path samples and, after a stall, the rows of
+    the ramp back onto the path (sample -1; the approach and the stop are moveJ/L, servoStop)."""
+    return int(log.commanded[1].size)
+
+
 def client_pid(log_file: Path) -> int | None:
     """The ur_rtde worker's process id, from the `connected` event of a (growing) log."""
     text = log_file.read_text() if log_file.exists() else ""
@@ -296,7 +302,7 @@ def test_servoj_path_moves_the_arm_through_every_logged_sample(tmp_path):
     # what the controller received: moveJ to the first sample, every logged servoJ, the holds
     holds = hold_count(log)
     counts = snap["command_counts"]
-    assert counts["moveJ"] == 1 and counts["servoJ"] == sample.size + holds
+    assert counts["moveJ"] == 1 and counts["servoJ"] == servo_sends(log) + holds
     assert counts["servoStop"] == 1 and counts["stopScript"] == 1
     # the watchdog was set at connect (a relaxed one may follow for the end's servoStop), and
     # kicked through the approach, or the controller would have stopped the program
@@ -347,7 +353,7 @@ def stream_tool_example(tmp_path: Path, source: Path, device: Path, more=()):
     np.testing.assert_allclose(cmd, plan[sample], atol=1e-7)
     assert sample[-1] == plan.shape[0] - 1
     counts = snap["command_counts"]
-    assert counts["moveL"] == 1 and counts["servoL"] == sample.size + hold_count(log)
+    assert counts["moveL"] == 1 and counts["servoL"] == servo_sends(log) + hold_count(log)
     assert counts["servoStop"] == 1 and counts["stopScript"] == 1
     return log, plan, snap
 
@@ -699,7 +705,7 @@ def test_sigint_decelerates_with_servostop(tmp_path):
     assert 300 < sample.size and sample[-1] < 1400  # stopped half way through 1501 samples
     assert any("servoStop(4) done: at rest" in e for e in log.events)
     counts = snap["command_counts"]
-    assert counts["servoStop"] == 1 and counts["servoJ"] == sample.size
+    assert counts["servoStop"] == 1 and counts["servoJ"] == servo_sends(log)
     # the blocking servoStop outlasts 100 ms without inputs only with the watchdog relaxed
     assert snap["last_command"]["name"] == "stopScript" and snap["stop_reason"] == "stopScript"
     assert snap["actual_qd"] == [0.0] * 6
@@ -750,4 +756,4 @@ def test_cb3_streams_at_125_hz_and_a_mismatched_file_is_refused(tmp_path):
     sample, _ = path_cmds(log)
     assert sample[-1] == 125  # 1 s at 125 Hz
     assert snap["rate_hz"] == 125.0
-    assert snap["command_counts"]["servoJ"] == sample.size + hold_count(log)
+    assert snap["command_counts"]["servoJ"] == servo_sends(log) + hold_count(log)

@@ -4,8 +4,9 @@ back in within the limits.
 While the host stalls (the process does not run), the device holds its last goal x_h, so when
 the loop runs again the machine is at rest there and the path's timeline has moved on. Skipping to
 the sample that is due would send a jump of velocity x stall. Instead the path time s resumes at
-sample h with a rate r_j (samples per period) that rises from 0 to 1 by the smoothstep
-3u^2 - 2u^3, u = j / M, j = 1..M. With M odd the rates sum to (M + 1) / 2 (r_j + r_(M-j) = 1),
+sample h with a rate r_j (samples per period) that rises from 0 to 1 by the smootherstep
+10u^3 - 15u^4 + 6u^5, u = j / M, j = 1..M. With M odd the rates sum to (M + 1) / 2
+(r_j + r_(M-j) = 1),
 so the ramp's last goal is exactly sample h + (M + 1) / 2 and the stream goes on with the
 planned samples after it, (M - 1) / 2 periods (plus the stall) behind the planned timeline.
 Goals between samples come from the Catmull-Rom cubic through the samples (uniform in s), which
@@ -85,9 +86,11 @@ def plan_rejoin(
 
 
 def _smoothstep_rates(m: int) -> np.ndarray:
-    """r_j = 3u^2 - 2u^3 at u = j/m, j = 1..m (r_m = 1)."""
+    """r_j = 10u^3 - 15u^4 + 6u^5 at u = j/m, j = 1..m (r_m = 1): the rate's first and second
+    derivatives vanish at both ends, so the goals' acceleration has no step (a jerk limit needs
+    that) where the ramp leaves rest and where it joins the path."""
     u = np.arange(1, m + 1) / m
-    return u * u * (3.0 - 2.0 * u)
+    return u**3 * (10.0 + u * (6.0 * u - 15.0))
 
 
 def _catmull_rom(samples: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -45,10 +45,11 @@ from motionpath.model.path import Path
 from motionpath.model.text import plural
 from motionpath.model.timing import TimeLaw
 
-#: Missed deadlines in a row after which the path is held and ramped back into (the machine has
-#: held one goal for this many periods and more: it is at rest there). One missed deadline is
-#: sent on the timeline (the next goal two samples on, like a stream at half the rate for a
-#: moment; counted toward `max_missed_fraction`).
+#: A gap in the goals of at least this long (and two missed deadlines) is a stall: the machine
+#: has come to rest on the goal it held, so the path is held there and ramped back into. A
+#: shorter one is sent on the timeline: the next goal is the sample due, at most this much of
+#: the path's motion on (counted toward `max_missed_fraction`).
+REJOIN_AFTER_S = 0.02
 REJOIN_AFTER = 2
 
 #: Pacer spin before each deadline: time.sleep here wakes ~1.5 ms late at p99.99 and up to 3 ms
@@ -463,7 +464,8 @@ class Streamer(PlanRunner):
             due = self.pacer.due_index(offsets, k, now)
             skipped = due - k
             self.stats.skipped += skipped
-            if skipped >= REJOIN_AFTER and np.isfinite(pos_s[k]):  # held: ramp back in
+            stalled = skipped >= REJOIN_AFTER and (skipped + 1) * self.period_s >= REJOIN_AFTER_S
+            if stalled and np.isfinite(pos_s[k]):  # held: ramp back in
                 self._check_losses()
                 self._missed(skipped, False, work_s)
                 grid_s = self.pacer.t0 + float(offsets[due])  # keep the deadlines' grid
