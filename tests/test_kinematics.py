@@ -138,11 +138,16 @@ def test_head_aim_puts_the_target_on_the_offset_view_axis(seed, nodal, height, r
     pose = head.fk(res.joints)
     to = target - pose.position  # independent check: the target is on the view axis, ahead
     cos = np.einsum("ij,ij->i", to, pose.view_axis) / np.linalg.norm(to, axis=1)
-    # away from the singularity (tilt within 1 deg of +-90, where pan is undefined and a
-    # sideways nodal offset cannot be aimed exactly: the singular-pose tests cover it)
-    clear = np.abs(np.abs(res.joints[:, 1]) - 90.0) > 1.0
-    assert np.degrees(np.arccos(np.clip(cos[clear], -1, 1))).max(initial=0.0) < DEG
-    assert res.miss.max() < MM
+    # a target nearer the pan axis than the camera's sideways offset (the nodal offset rolled
+    # about the view axis: x cos(roll) + z sin(roll)) cannot be on the view ray: a true miss
+    local = (target - head.mount.p) @ Rotation.from_quat(head.mount.quat).as_matrix()
+    c, s_ = np.cos(np.radians(roll)), np.sin(np.radians(roll))
+    sideways = abs(nodal[0] * c + nodal[2] * s_)
+    reachable = np.hypot(local[:, 0], local[:, 1]) > sideways + 1.0
+    angle = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    assert angle[reachable].max(initial=0.0) < DEG
+    assert res.miss[reachable].max(initial=0.0) < MM
+    assert np.all(res.miss[~reachable] > 0)  # told, not hidden
     np.testing.assert_allclose(res.joints[:, 2], roll, atol=1e-12)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 
 from motionpath.errors import InputError
 from motionpath.splines.interval import check_in_interval
+from motionpath.splines.segmented import Segmented, check_nu
 
 # Factor applied to coefficient row i when differentiating nu times (rows: x^3, x^2, x, 1).
 _DERIVATIVE_ROWS = {
@@ -30,7 +31,7 @@ _BLOCK = 16384
 _BLOCK_MIN_TIMES = 100
 
 
-class PiecewiseCubic:
+class PiecewiseCubic(Segmented):
     """A piecewise cubic in time; `coeffs` has shape (4, segments, axes).
 
     Calling it never extrapolates: times outside the breakpoints raise
@@ -65,22 +66,9 @@ class PiecewiseCubic:
     def segments(self) -> int:
         return self.coeffs.shape[1]
 
-    @property
-    def interval(self) -> tuple[float, float]:
-        return float(self.breakpoints[0]), float(self.breakpoints[-1])
-
-    def segment_index(self, time_s: np.ndarray) -> np.ndarray:
-        """Segment index of each time; the last breakpoint belongs to the last segment."""
-        idx = np.searchsorted(self.breakpoints, time_s, side="right") - 1
-        return np.clip(idx, 0, self.segments - 1)
-
     def __call__(self, time_s: np.ndarray | float, nu: int = 0) -> np.ndarray:
         """Evaluate the nu-th time derivative at `time_s` (N,) -> (N, axes)."""
-        _check_nu(nu)
-        t = np.atleast_1d(np.asarray(time_s, dtype=float))
-        if t.ndim != 1:
-            raise InputError(f"`time_s` must be a scalar or 1-D, got shape {t.shape}")
-        check_in_interval(t, self.interval)
+        t = self.checked_times(time_s, nu)
         if t.size >= _SORTED_MIN and not np.any(t[1:] < t[:-1]):
             return self._evaluate_blocks(t, nu)
         return self._gather(t, nu)
@@ -109,7 +97,7 @@ class PiecewiseCubic:
         time is faster than a pass per segment and is taken instead. The result may be a
         transposed view of an (axes, N) array; np.ascontiguousarray it where C order matters.
         """
-        _check_nu(nu)
+        check_nu(nu)
         t = np.asarray(time_s, dtype=float)
         if t.ndim != 1:
             raise InputError(f"`time_s` must be 1-D, got shape {t.shape}")
@@ -168,11 +156,6 @@ class PiecewiseCubic:
         return (
             f"PiecewiseCubic(segments={self.segments}, axes={self.axes}, interval=[{lo}, {hi}] s)"
         )
-
-
-def _check_nu(nu: int) -> None:
-    if nu not in _DERIVATIVE_ROWS:
-        raise InputError(f"`nu` must be 0, 1, 2 or 3, got {nu!r}")
 
 
 def stack_axes(curves: list[PiecewiseCubic]) -> PiecewiseCubic:

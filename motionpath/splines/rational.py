@@ -30,6 +30,7 @@ from numpy.polynomial import polynomial as P
 
 from motionpath.errors import InputError
 from motionpath.splines.interval import check_in_interval
+from motionpath.splines.segmented import Segmented, check_nu
 
 #: Leibniz coefficients binom(nu, j) for the quotient rule, nu = 0..3.
 _BINOM = {1: (1,), 2: (2, 1), 3: (3, 3, 1)}
@@ -38,7 +39,7 @@ _BINOM = {1: (1,), 2: (2, 1), 3: (3, 3, 1)}
 GUARD_POINTS = 32
 
 
-class RationalCurve:
+class RationalCurve(Segmented):
     """A piecewise rational curve in time: numerator (4, segments, axes) over a shared
     denominator (4, segments), power rows x^3..1 in x = t - breakpoints[k].
 
@@ -82,29 +83,16 @@ class RationalCurve:
     def segments(self) -> int:
         return self.numerator.shape[1]
 
-    @property
-    def interval(self) -> tuple[float, float]:
-        return float(self.breakpoints[0]), float(self.breakpoints[-1])
-
-    def segment_index(self, time_s: np.ndarray) -> np.ndarray:
-        """Segment index of each time; the last breakpoint belongs to the last segment."""
-        idx = np.searchsorted(self.breakpoints, time_s, side="right") - 1
-        return np.clip(idx, 0, self.segments - 1)
-
     def __call__(self, time_s: np.ndarray | float, nu: int = 0) -> np.ndarray:
         """The nu-th time derivative (exact, quotient rule) at `time_s` (N,) -> (N, axes)."""
-        _check_nu(nu)
-        t = np.atleast_1d(np.asarray(time_s, dtype=float))
-        if t.ndim != 1:
-            raise InputError(f"`time_s` must be a scalar or 1-D, got shape {t.shape}")
-        check_in_interval(t, self.interval)
+        t = self.checked_times(time_s, nu)
         k = self.segment_index(t)
         return self.evaluate_segments(k, t - self.breakpoints[k], nu)
 
     def evaluate_sorted(self, time_s: np.ndarray, nu: int = 0) -> np.ndarray:
         """As calling the curve, for non-decreasing times (the `PiecewiseCubic` interface);
         unsorted times raise `InputError`."""
-        _check_nu(nu)
+        check_nu(nu)
         t = np.asarray(time_s, dtype=float)
         if t.ndim != 1:
             raise InputError(f"`time_s` must be 1-D, got shape {t.shape}")
@@ -126,7 +114,7 @@ class RationalCurve:
 
     def one_sided(self, knot: int, nu: int, side: str) -> np.ndarray:
         """The nu-th derivative at breakpoint `knot` from `side` "left" or "right" -> (axes,)."""
-        _check_nu(nu)
+        check_nu(nu)
         if side == "left":
             seg, x = knot - 1, self.breakpoints[knot] - self.breakpoints[knot - 1]
         else:
@@ -156,11 +144,6 @@ class RationalCurve:
     def __repr__(self) -> str:
         lo, hi = self.interval
         return f"RationalCurve(segments={self.segments}, axes={self.axes}, interval=[{lo}, {hi}] s)"
-
-
-def _check_nu(nu: int) -> None:
-    if nu not in (0, 1, 2, 3):
-        raise InputError(f"`nu` must be 0, 1, 2 or 3, got {nu!r}")
 
 
 def _horner(c: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -244,7 +227,7 @@ def segment_extrema(curve: RationalCurve, nu: int) -> tuple[np.ndarray, np.ndarr
     """Candidate times (M,) and nu-th derivative values there (M, axes) containing every
     extremum of the nu-th derivative: per segment its ends (from both sides), the real roots of
     P_nu+1 (exact to rounding) and a guard grid of `GUARD_POINTS` (module docstring)."""
-    _check_nu(nu)
+    check_nu(nu)
     bp = curve.breakpoints
     times, values = [], []
     grid = np.linspace(0.0, 1.0, GUARD_POINTS + 1)
