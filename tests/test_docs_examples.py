@@ -132,3 +132,11 @@ def test_the_documented_input_bounds_are_the_loaders():
 def _e(value: float) -> str:
     """1e12, 1e-9: a power of ten as the docs write it."""
     return f"{value:.0e}".replace("e+", "e").replace("e0", "e").replace("e-0", "e-")
+
+
+def test_the_docs_speak_to_users_not_to_our_tracker():
+    """No "issue 7", "see the issue" or "the seed": cite the chapter by title and equation."""
+    for doc in DOCS:
+        text = doc.read_text()
+        found = re.findall(r"\b(?:issue|task) \d+\b|see the issue|\bseed (?:Eq|chapter)", text)
+        assert not found, (doc.name, found)
