@@ -8,6 +8,7 @@ import json
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from tests.helpers import CONFIGS, main_cli
@@ -78,6 +79,7 @@ def test_slerp_rotation_is_c0_and_limit_exceeded_exit_1(tmp_path):
     assert bad[1]["value"] >= jump * doc["rate_hz"] * (1 - 1e-9)
 
 
+@pytest.mark.slow  # renders whole figures: the slow run
 def test_orbit_sample_check_plot(tmp_path):
     out = run("check", ORBIT, "--json")
     assert out.returncode == 0, out.stderr

@@ -540,6 +540,7 @@ def write_orbit(tmp_path):
     return f
 
 
+@pytest.mark.slow  # renders whole figures: the slow run
 def test_orbit_example_checks_samples_plots_and_streams(tmp_path):
     status, out, err = main_cli("check", ORBIT_FILE)
     assert status == 0, out + err

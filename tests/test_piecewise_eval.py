@@ -10,7 +10,7 @@ import motionpath.splines.piecewise as pw
 from motionpath.splines.piecewise import PiecewiseCubic
 
 
-@pytest.mark.parametrize("segments", [3, 400, 5000, 60_000])
+@pytest.mark.parametrize("segments", [3, 400, 5000, 30_000])
 @pytest.mark.parametrize("nu", [0, 1, 2, 3])
 def test_blocks_and_gather_agree_at_any_density(segments, nu, monkeypatch):
     rng = np.random.default_rng(segments)

@@ -92,9 +92,9 @@ def _check_profile_data(fig, path, curve, rate_hz, channels=None) -> None:
         assert not _by_gid(fig, f"{name}:position")
 
 
-#: The examples plotted in the fast run (one of each kind: channels only, look-at, rotation
-#: groups, an approximating family); the slow run plots every one (each takes 1-8 s to render).
-FAST_PLOTS = ("pan-tilt-head", "orbit-look-at", "head-rotation", "crane-bspline")
+#: The examples plotted in the fast run (channels only; rotation groups); the slow run plots
+#: every one (each takes 1-8 s to render).
+FAST_PLOTS = ("pan-tilt-head", "head-rotation")
 
 
 @pytest.mark.skipif(not EXAMPLES, reason="no example paths in configs/ yet")
@@ -134,6 +134,7 @@ def test_every_example_plots_without_warnings(config):
     assert path.name in fig.get_suptitle()
 
 
+@pytest.mark.slow  # renders whole figures: the slow run
 def test_violations_are_highlighted():
     path = parse_path(TIGHT)
     curves = build_curves(path)
@@ -177,6 +178,7 @@ class HalfSpeed:
         return self.curves.evaluate(lo + (np.asarray(time_s) - lo) / 2, nu) / 2.0**nu
 
 
+@pytest.mark.slow  # renders whole figures: the slow run
 def test_any_time_curve_is_plotted_as_sampled():
     path = parse_path(TIGHT)
     timed = HalfSpeed(build_curves(path))
@@ -332,7 +334,14 @@ def tight_file(tmp_path) -> FsPath:
     return file
 
 
-@pytest.mark.parametrize("fmt, magic", [("png", b"\x89PNG"), ("svg", b"<?xml"), ("pdf", b"%PDF")])
+@pytest.mark.parametrize(
+    "fmt, magic",
+    [
+        ("png", b"\x89PNG"),
+        pytest.param("svg", b"<?xml", marks=pytest.mark.slow),  # ~3 s each: the slow run
+        pytest.param("pdf", b"%PDF", marks=pytest.mark.slow),
+    ],
+)
 def test_cli_writes_each_format(tmp_path, tight_file, fmt, magic):
     from motionpath_cli.main import main
 
@@ -345,6 +354,7 @@ def test_cli_writes_each_format(tmp_path, tight_file, fmt, magic):
     assert view.read_bytes().startswith(magic)
 
 
+@pytest.mark.slow  # renders whole figures: the slow run
 def test_cli_defaults_log_and_errors(tmp_path, tight_file, monkeypatch, capsys):
     from motionpath_cli.main import main
 
