@@ -1,10 +1,12 @@
-# Example made by `motionpath import configs/blender-camera.gltf --fps 24 -o configs/blender-camera.yaml`
-# (the .gltf is Blender's own export, tests/data/make_blender_fixture.py). Imported from configs/blender-camera.gltf by `motionpath import`: node 'Camera' of animation 'CameraAction' (translation LINEAR, rotation LINEAR).
+# Example made by `motionpath import configs/blender-camera.gltf --fps 24 --name "Blender camera on a rig (imported from glTF)" -o configs/blender-camera.yaml`
+# (the .gltf is Blender's own export, tests/data/make_blender_fixture.py).
+# Imported from configs/blender-camera.gltf by `motionpath import`: node 'Camera' of animation 'CameraAction' (translation LINEAR, rotation LINEAR).
 # Frame: Z up, right-handed, lengths in m; the camera looks along +Y, +Z up (glTF's -Z view turned with the world).
 # The curves equal the glTF animation's at every time (docs/interop.md).
 # Key times are whole frames at 24 fps (float32 in the file), written as frames.
 name: "Blender camera on a rig (imported from glTF)"
 fps: 24
+frame: {up: z, units: m}
 interpolation: {type: linear}
 channels:
   x: {unit: m, interpolation: {type: linear}}

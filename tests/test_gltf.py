@@ -624,3 +624,40 @@ def test_fps_writes_whole_frames_when_the_times_are_frames(tmp_path):
     chan = tmp_path / "b.chan"
     ok("export", CONFIGS / "blender-camera.yaml", "--format", "chan", "-o", chan)
     assert np.loadtxt(chan)[[0, -1], 0].tolist() == [1, 72]
+
+
+def test_the_path_file_states_its_frame_and_export_follows_it(tmp_path):
+    """Import writes `frame:`; export uses a file's `frame:` unless --up/--units say else."""
+    path = imported(tmp_path, CONFIGS / "blender-camera.gltf", "--up", "y", "--units", "mm")
+    assert (path.frame.up, path.frame.units) == ("y", "mm")
+    src = tmp_path / "imported.yaml"
+    by_frame, by_flags = tmp_path / "a.gltf", tmp_path / "b.gltf"
+    ok("export", src, "-o", by_frame)
+    ok("export", src, "--up", "y", "--units", "mm", "-o", by_flags)
+    assert by_frame.read_bytes() == by_flags.read_bytes()
+    back = imported(tmp_path, by_frame, "--up", "y", "--units", "mm")
+    t = np.linspace(*path.interval, 301)
+    from motionpath.curves.build import build_curves
+
+    np.testing.assert_allclose(
+        build_curves(back).evaluate(t), build_curves(path).evaluate(t), rtol=0, atol=1e-6
+    )
+    ok("export", src, "--units", "m", "-o", tmp_path / "c.gltf")  # the flag wins
+    assert tmp_path.joinpath("c.gltf").read_bytes() != by_frame.read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("frame", "at", "message"),
+    [
+        ("{up: x}", "1:13", "frame up must be one of z, y, got 'x'"),
+        ("{units: deg}", "1:16", "frame units must be a length"),
+        ("{units: mmm}", "1:16", "unknown unit 'mmm'"),
+        ("{upp: z}", "1:9", "unknown key 'upp' in `frame`"),
+    ],
+)
+def test_a_bad_frame_is_refused_where_written(tmp_path, frame, at, message):
+    f = tmp_path / "f.yaml"
+    keys = "keyframes: [{t: 0, x: 0}, {t: 1, x: 1}]\n"
+    f.write_text(f"frame: {frame}\nchannels: {{x: {{unit: m}}}}\n" + keys)
+    status, _, err = main_cli("validate", f)
+    assert status == 2 and err.startswith(f"{f}:{at}: ") and message in err, err

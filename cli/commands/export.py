@@ -62,14 +62,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--up",
         choices=("y", "z"),
-        default="z",
-        help="gltf: the path's up axis (default z; converted to glTF's Y up)",
+        help="gltf: the path's up axis (default: its `frame:`, else z; converted to glTF's Y up)",
     )
     p.add_argument(
         "--units",
-        default="m",
         metavar="UNIT",
-        help="gltf: the path's length unit (m, cm, mm, in, ft; default m)",
+        help="gltf: the path's length unit (m, cm, mm, in, ft; default: its `frame:`, else m)",
     )
     p.set_defaults(run=run)
 
@@ -123,8 +121,8 @@ def run(args: argparse.Namespace) -> int:
             rotation=args.rotation,
             vfov=args.vfov,
             rate_hz=args.rate,
-            up=args.up,
-            units=args.units,
+            up=args.up or (path.frame.up if path.frame else "z"),
+            units=args.units or (path.frame.units if path.frame else "m"),
         )
         with atomic_output(args.output, binary=True, inputs=[args.file]) as out:
             out.write(blob)

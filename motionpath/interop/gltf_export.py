@@ -28,7 +28,7 @@ import numpy as np
 
 from motionpath.errors import InputError
 from motionpath.interop.tables import FrameSampler, camera_columns
-from motionpath.io.gltf import UNITS, Z_UP, SamplerData, gltf_bytes
+from motionpath.io.gltf import Z_UP, SamplerData, gltf_bytes, metres_per
 from motionpath.model.path import Path
 from motionpath.orientation import quaternion as qt
 from motionpath.orientation.conversions import quat_from_matrix
@@ -42,10 +42,8 @@ EXACT_ROTATIONS = {"slerp": "LINEAR", "hermite": "CUBICSPLINE", "step": "STEP"}
 def _frame_maps(up: str, units: str):
     if up not in ("y", "z"):
         raise InputError(f"--up must be y or z, got {up!r}")
-    if units not in UNITS:
-        raise InputError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
     world = Z_UP if up == "z" else np.eye(3)
-    to_gltf = world.T * UNITS[units]  # p_gltf = world^-1 p / scale, world orthogonal
+    to_gltf = world.T * metres_per(units)  # p_gltf = world^-1 p / scale, world orthogonal
     qw = quat_from_matrix(world[None])[0]
     return to_gltf, qw
 

@@ -36,17 +36,27 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
-from motionpath.errors import PathFileError
+from motionpath.errors import InputError, PathFileError
 from motionpath.io.frametable import PathText
 from motionpath.io.yaml_source import read_text_file
 from motionpath.orientation import quaternion as qt
 from motionpath.orientation.conversions import matrix_from_quat, quat_from_matrix
+from motionpath.units import unit_factor
 
 #: Extensions we read: the only one that matters to a camera move.
 SUPPORTED_EXTENSIONS = ("KHR_animation_pointer",)
 YFOV_POINTER = "/cameras/{}/perspective/yfov"
 #: Metres per unit.
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
+
+
+def metres_per(units: str) -> float:
+    """Metres in one `units` (a length unit of `motionpath.units`: m, cm, mm, in, ft, ...)."""
+    try:
+        return unit_factor(units, "m")
+    except InputError as exc:
+        raise InputError(f"--units must be a length unit (m, cm, mm, in, ft): {exc}") from None
+
+
 #: Z-up (Blender, ours) from glTF's Y-up: (x, y, z)_gltf -> (x, -z, y).
 Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
@@ -427,8 +437,7 @@ def read_gltf_move(
     """Read one node's animation and convert it to the path's frame (module docstring)."""
     if up not in ("y", "z"):
         raise PathFileError(f"--up must be y or z, got {up!r}")
-    if units not in UNITS:
-        raise PathFileError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+    metres_per(units)
     gltf = load_gltf(file)
     reader = _Reader(gltf, file)
     a = _pick_animation(reader, animation)
@@ -459,7 +468,7 @@ def read_gltf_move(
     pq, ps, pt = _parent_transform(reader, n, animated)
     world = Z_UP if up == "z" else np.eye(3)
     qw = quat_from_matrix(world[None])[0]
-    scale = 1.0 / UNITS[units]
+    scale = 1.0 / metres_per(units)
     lin = scale * world @ matrix_from_quat(pq[None])[0] * ps  # p_path = lin p + off
     off = scale * world @ pt
     left = qt.multiply(qw, pq)  # q_path = qw pq q qw*
@@ -622,6 +631,7 @@ def gltf_path_text(
         rotations=rotations,
         keyframes=[keyed[t] for t in times],
         interpolation={"type": "linear"},
+        frame={"up": up, "units": units},
     )
 
 

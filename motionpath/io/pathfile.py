@@ -37,12 +37,19 @@ from motionpath.io.schema import (
 )
 from motionpath.io.yaml_source import YList, YMap, parse_yaml, read_yaml_file
 from motionpath.model.limits import Limits
-from motionpath.model.path import Channel, ChannelKeys, Interpolation, Path, nothing_to_time_by
+from motionpath.model.path import (
+    Channel,
+    ChannelKeys,
+    Frame,
+    Interpolation,
+    Path,
+    nothing_to_time_by,
+)
 from motionpath.model.timing import EASE_SHAPES, KEYFRAMES, TIMING_MODES, Ease, TimeLaw
 from motionpath.orientation.wrap import unwrap_keys
 from motionpath.splines import FAMILIES
 from motionpath.splines.nurbs import check_knot_vector
-from motionpath.units import canonical
+from motionpath.units import canonical, unit_factor
 
 TOP_KEYS = (
     "name",
@@ -57,6 +64,7 @@ TOP_KEYS = (
     "rotations",
     "look_at",
     "orbit",
+    "frame",
 )
 
 
@@ -300,7 +308,35 @@ def path_from_data(root: Any, file: str) -> Path:
         rotations=rotations,
         look_at=orientation.look_at,
         locs=_locations(root),
+        frame=_frame(root),
     )
+
+
+#: The up axes a path's world frame may have (right-handed; docs/interop.md).
+UP_AXES = ("z", "y")
+
+
+def _frame(root: YMap) -> Frame | None:
+    """`frame: {up: z|y, units: LENGTH}`: the world the path's position is in (for exchange
+    with 3-D software), at the file's line on error."""
+    if "frame" not in root:
+        return None
+    m = require_map(root["frame"], root.at("frame"), "`frame`")
+    check_keys(m, ("up", "units"), "`frame`")
+    up = m.get("up", "z")
+    if up not in UP_AXES:
+        raise PathFileError(f"frame up must be one of {', '.join(UP_AXES)}, got {up!r}", m.at("up"))
+    units = m.get("units", "m")
+    if not isinstance(units, str):
+        raise PathFileError(f"frame units must be text, got {kind_of(units)}", m.at("units"))
+    located_unit(m, units, "frame units", "units")
+    try:
+        unit_factor(units, "m")
+    except InputError:
+        raise PathFileError(
+            f"frame units must be a length (m, mm, cm, in, ft), got {units!r}", m.at("units")
+        ) from None
+    return Frame(up, units)
 
 
 def _locations(root: YMap) -> dict[str, SourceLocation]:

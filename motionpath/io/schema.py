@@ -124,13 +124,13 @@ def magnitude_text(value: Any) -> str:
     return f"{value:g}"
 
 
-def located_unit(spec: YMap, unit: str, what: str) -> str:
-    """`unit` (the text under spec's `unit:`) if it is a unit (`motionpath.units`), else a
+def located_unit(spec: YMap, unit: str, what: str, key: str = "unit") -> str:
+    """`unit` (the text under spec's `key:`) if it is a unit (`motionpath.units`), else a
     PathFileError at it: the unit rule of path and device files alike."""
     try:
         return check_unit(unit)
     except InputError as exc:
-        raise PathFileError(f"{what}: {exc}", spec.at("unit")) from None
+        raise PathFileError(f"{what}: {exc}", spec.at(key)) from None
 
 
 def number(

@@ -94,6 +94,15 @@ def nothing_to_time_by(channels, rotations: bool = False) -> str | None:
     )
 
 
+@dataclass(frozen=True)
+class Frame:
+    """The world a path's position is in, for exchange with 3-D software: its up axis (right-
+    handed) and its length unit (docs/interop.md)."""
+
+    up: str = "z"
+    units: str = "m"
+
+
 @dataclass(frozen=True, eq=False)
 class Path:
     """A whole path file. Channel order is the order of the file's `channels:` mapping."""
@@ -114,6 +123,7 @@ class Path:
     #: where the file's parts are: "" the file, top-level keys (`timing`, `look_at`, ...),
     #: `channels.<name>`, `groups.<name>`; empty for a path not read from a file
     locs: dict[str, SourceLocation] = field(default_factory=dict)
+    frame: Frame | None = None  # `frame:` of the file, None when it states none
 
     def error(self, key: str, message: str) -> PathFileError:
         """An error about the path's `key` (`timing`, `channels.pan`, ...) at its place in the
