@@ -274,3 +274,29 @@ def test_after_any_stall_the_goals_sent_keep_the_limits(stalls):
             if bound is not None:
                 worst = d[~spans_stall, c].max()
                 assert worst <= bound * (1 + 1e-9), (kind, lim.channel, worst, bound)
+
+
+def test_the_log_is_in_time_order_with_the_devices_own_events_while_opening():
+    """A driver's events while it opens (UR's "connected") come before "device open", and
+    every event's time is at least the one before it."""
+    _, config, plan = make()
+    clock = ManualClock()
+
+    class Reporting(LoopbackDevice):
+        def prepare_stream(self, rate_hz, event):
+            self.say = event
+
+        def open(self):
+            clock.advance(0.15)  # connecting takes a while
+            self.say("loopback: connected")
+            super().open()
+
+    out = io.StringIO()
+    log = StreamLog(out, plan.channels, plan.units, plan.rate_hz)
+    assert Streamer(Reporting(config), config, plan, clock=clock, log=log).run().outcome == (
+        "completed"
+    )
+    events = [line for line in out.getvalue().splitlines() if line.startswith("# event:")]
+    assert "connected" in events[0] and "device open" in events[1]
+    times = [float(e.split("t=")[1].split()[0]) for e in events]
+    assert times == sorted(times) and times[1] >= 0.15

@@ -53,8 +53,8 @@ class DeviceRun:
         """Open the device, log `opened`, run `body` (its outcome is returned), stop as the
         device file says and close; `on_fault` logs more before a fault is re-raised."""
         try:
-            self.device.open()
-            self.t_start = self.clock.now()
+            self.t_start = self.clock.now()  # t=0: the device is asked to open (its own events
+            self.device.open()  # while opening, e.g. UR's "connected", come before "device open")
             self.event(opened)
             outcome = body()
             self.safe_stop(self.config.on_end)

@@ -283,7 +283,7 @@ class Streamer(PlanRunner):
         return StreamResult(outcome, self.stats, self._path_sent, self.reason)
 
     def _body(self) -> str:
-        self.pacer.restart(self._t_start)
+        self.pacer.restart()  # the device is open now: deadlines from here
         self._approach()
         if not self._stop_requested:
             self._phase = "path"
