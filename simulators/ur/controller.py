@@ -246,14 +246,16 @@ class Controller:
         return self.dt_s * plan.slow_factor + plan.slow_extra_ms / 1000.0
 
     def close(self) -> None:
-        """Close every socket (idempotent)."""
-        for session in list(self.sessions):
-            self._close_session(session)
+        """Close every socket (idempotent): the listening ones first, so that a client whose
+        connection ends cannot reconnect in between (its connect would land in the backlog of
+        a listener about to close, and look like a reconnection before it is reset)."""
         for listener in self.listeners:
             with contextlib.suppress(KeyError, ValueError):
                 self.selector.unregister(listener)
             listener.close()
         self.listeners = []
+        for session in list(self.sessions):
+            self._close_session(session)
 
     def _on_readable(self, key: selectors.SelectorKey) -> None:
         kind, extra = key.data
