@@ -49,6 +49,16 @@ _STENCIL_STEP = 1.0 / 256.0
 _STENCIL_POINTS = 7
 
 
+def one_sided_segment(key: int, side: str, last: int) -> tuple[np.ndarray, np.ndarray]:
+    """(segment (1,), local parameter (1,)) of key index `key` of keys 0..last from `side`:
+    "left" is the end of the segment before the key, "right" the start of the one after it."""
+    if side not in ("left", "right"):
+        raise InputError(f"`side` must be 'left' or 'right', got {side!r}")
+    if not 0 <= key <= last or (side == "left" and key == 0) or (side == "right" and key == last):
+        raise InputError(f"key {key} of 0..{last} has no segment on its {side}")
+    return np.array([key - 1 if side == "left" else key]), np.array([float(side == "left")])
+
+
 def _stencil_weights() -> np.ndarray:
     """Weights (shift, order 1..2, point) of 7-point stencils at offsets (j - shift) * step."""
     weights = np.empty((_STENCIL_POINTS, 2, _STENCIL_POINTS))
@@ -90,31 +100,38 @@ class OrientationCurve:
         ends: str = "natural",
     ):
         if family not in FAMILIES:
-            raise InputError(f"unknown orientation interpolation {family!r}; known: "
-                             f"{', '.join(FAMILIES)}")
+            raise InputError(
+                f"unknown orientation interpolation {family!r}; known: {', '.join(FAMILIES)}"
+            )
         check_ends(ends)
         t = np.array(time_s, dtype=float)
         q = qt.as_quats(quats)
         if t.ndim != 1 or t.size != q.shape[0]:
-            raise InputError(f"keys must be time_s (K,) and quats (K, 4); got {t.shape} and "
-                             f"{q.shape}")
+            raise InputError(
+                f"keys must be time_s (K,) and quats (K, 4); got {t.shape} and {q.shape}"
+            )
         need = 3 if closed else 2
         if t.size < need:
-            raise InputError(f"{'a closed' if closed else 'an'} orientation curve needs at "
-                             f"least {need} keys, got {t.size}")
+            raise InputError(
+                f"{'a closed' if closed else 'an'} orientation curve needs at "
+                f"least {need} keys, got {t.size}"
+            )
         if not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
             raise InputError("key times `time_s` must be finite and strictly increasing")
         if closed and abs(float(np.dot(q[0], q[-1]))) < 1.0 - 1e-9:
             gap_deg = float(np.degrees(qt.angle_between(q[0], q[-1])))
-            raise InputError("a closed orientation curve must end on the rotation it starts "
-                             f"with; the last key is {gap_deg:.6g} deg away from the first")
+            raise InputError(
+                "a closed orientation curve must end on the rotation it starts "
+                f"with; the last key is {gap_deg:.6g} deg away from the first"
+            )
         tcb = {}
         for name, value in (("tension", tension), ("continuity", continuity), ("bias", bias)):
             try:
                 arr = np.broadcast_to(np.asarray(value, dtype=float), t.shape).copy()
             except ValueError as exc:
-                raise InputError(f"`{name}` must be a scalar or one value per key ({t.size})"
-                                 ) from exc
+                raise InputError(
+                    f"`{name}` must be a scalar or one value per key ({t.size})"
+                ) from exc
             if not np.all(np.isfinite(arr)):
                 raise InputError(f"`{name}` must be finite")
             if family != "kochanek-bartels" and np.any(arr != 0.0):
@@ -135,8 +152,10 @@ class OrientationCurve:
 
     def __repr__(self) -> str:
         lo, hi = self.interval
-        return (f"OrientationCurve({self.family!r}, keys={self.time_s.size}, "
-                f"interval=[{lo}, {hi}] s, closed={self.closed})")
+        return (
+            f"OrientationCurve({self.family!r}, keys={self.time_s.size}, "
+            f"interval=[{lo}, {hi}] s, closed={self.closed})"
+        )
 
     def __call__(self, time_s: np.ndarray | float) -> np.ndarray:
         """Orientations (N, 4) scalar-last at times (N,) s."""
@@ -149,9 +168,7 @@ class OrientationCurve:
         omega, _ = self._body_rates(k, u)
         return self._in_frame(k, u, omega, frame)
 
-    def angular_acceleration(
-        self, time_s: np.ndarray | float, frame: str = "world"
-    ) -> np.ndarray:
+    def angular_acceleration(self, time_s: np.ndarray | float, frame: str = "world") -> np.ndarray:
         """Angular acceleration (N, 3) rad/s^2, d(omega)/dt, in world or body coordinates.
 
         The two are the same vector expressed in different axes: alpha_world = R alpha_body.
@@ -166,17 +183,7 @@ class OrientationCurve:
         """(angular velocity (3,) rad/s, angular acceleration (3,) rad/s^2) at key index `key`
         from `side`: "left" is the end of the segment before the key, "right" the start of the
         one after it (which is what calling the curve at the key's time gives)."""
-        last = self.time_s.size - 1
-        if side not in ("left", "right"):
-            raise InputError(f"`side` must be 'left' or 'right', got {side!r}")
-        if (
-            not 0 <= key <= last
-            or (side == "left" and key == 0)
-            or (side == "right" and key == last)
-        ):
-            raise InputError(f"key {key} of 0..{last} has no segment on its {side}")
-        k = np.array([key - 1 if side == "left" else key])
-        u = np.array([1.0 if side == "left" else 0.0])
+        k, u = one_sided_segment(key, side, self.time_s.size - 1)
         omega, alpha = self._body_rates(k, u)
         return self._in_frame(k, u, omega, frame)[0], self._in_frame(k, u, alpha, frame)[0]
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from motionpath.errors import InputError
 from motionpath.orientation import quaternion as qt
+from motionpath.orientation.interpolate import one_sided_segment
 from motionpath.splines.interval import check_in_interval
 from motionpath.splines.tangents import check_ends, kochanek_bartels_velocities
 
@@ -156,17 +157,7 @@ class QuaternionKeyCurve:
         return self._frame(q, alpha, frame)
 
     def one_sided_rates(self, key: int, side: str, frame: str = "world"):
-        last = self.time_s.size - 1
-        if side not in ("left", "right"):
-            raise InputError(f"`side` must be 'left' or 'right', got {side!r}")
-        if (
-            not 0 <= key <= last
-            or (side == "left" and key == 0)
-            or (side == "right" and key == last)
-        ):
-            raise InputError(f"key {key} of 0..{last} has no segment on its {side}")
-        k = np.array([key - 1 if side == "left" else key])
-        s = np.array([1.0 if side == "left" else 0.0])
+        k, s = one_sided_segment(key, side, self.time_s.size - 1)
         h = self.time_s[k + 1] - self.time_s[k]
         if self.family == "step":
             return np.zeros(3), np.zeros(3)

@@ -110,20 +110,27 @@ def de_boor(knots: np.ndarray, control: np.ndarray, time_s: np.ndarray) -> np.nd
     """The cubic B-spline at times time_s (N,) in its domain -> (N, axes), by de Boor's
     algorithm (repeated convex combinations of the four control points of each time's span)."""
     u, p = _check_control(knots, control)
+    return de_boor_points(u, p, DEGREE, time_s, "B-spline")
+
+
+def de_boor_points(
+    u: np.ndarray, p: np.ndarray, degree: int, time_s: np.ndarray, what: str
+) -> np.ndarray:
+    """de Boor's algorithm on checked knots u and points p (n+1, D) of `degree` at times
+    time_s (N,) in the domain [u_degree, u_(-degree-1)] -> (N, D); `what` names the curve."""
     t = np.atleast_1d(np.asarray(time_s, dtype=float))
-    lo, hi = u[DEGREE], u[-DEGREE - 1]
+    lo, hi = u[degree], u[-degree - 1]
     if np.any((t < lo) | (t > hi)):
-        raise InputError(f"`time_s` must lie in the B-spline's domain [{lo:g}, {hi:g}] s")
-    n1 = p.shape[0]
-    k = np.clip(np.searchsorted(u, t, side="right") - 1, DEGREE, n1 - 1)
-    d = [p[k - DEGREE + r].copy() for r in range(DEGREE + 1)]
-    for r in range(1, DEGREE + 1):
-        for jj in range(DEGREE, r - 1, -1):
-            left = u[jj + k - DEGREE]
+        raise InputError(f"`time_s` must lie in the {what}'s domain [{lo:g}, {hi:g}] s")
+    k = np.clip(np.searchsorted(u, t, side="right") - 1, degree, p.shape[0] - 1)
+    d = [p[k - degree + r].copy() for r in range(degree + 1)]
+    for r in range(1, degree + 1):
+        for jj in range(degree, r - 1, -1):
+            left = u[jj + k - degree]
             right = u[jj + 1 + k - r]
             alpha = ((t - left) / (right - left))[:, None]
             d[jj] = (1.0 - alpha) * d[jj - 1] + alpha * d[jj]
-    return d[DEGREE]
+    return d[degree]
 
 
 def keyframe_knots(time_s: np.ndarray, closed: bool, rule: str = "keyframes") -> np.ndarray:

@@ -39,7 +39,7 @@ import math
 import numpy as np
 
 from motionpath.errors import InputError
-from motionpath.splines.bspline import times_linear
+from motionpath.splines.bspline import de_boor_points, times_linear
 from motionpath.splines.rational import RationalCurve
 
 DEGREES = (1, 2, 3)
@@ -130,21 +130,7 @@ def de_boor(
     """The NURBS at times time_s (N,) in its domain -> (N, axes), by de Boor's algorithm on the
     homogeneous points (w p, w) and a division at the end."""
     u, p, w = _check(knots, control, weights, degree)
-    t = np.atleast_1d(np.asarray(time_s, dtype=float))
-    lo, hi = u[degree], u[-degree - 1]
-    if np.any((t < lo) | (t > hi)):
-        raise InputError(f"`time_s` must lie in the NURBS's domain [{lo:g}, {hi:g}] s")
-    hom = np.column_stack([w[:, None] * p, w])
-    n1 = p.shape[0]
-    k = np.clip(np.searchsorted(u, t, side="right") - 1, degree, n1 - 1)
-    d = [hom[k - degree + r].copy() for r in range(degree + 1)]
-    for r in range(1, degree + 1):
-        for jj in range(degree, r - 1, -1):
-            left = u[jj + k - degree]
-            right = u[jj + 1 + k - r]
-            alpha = ((t - left) / (right - left))[:, None]
-            d[jj] = (1.0 - alpha) * d[jj - 1] + alpha * d[jj]
-    out = d[degree]
+    out = de_boor_points(u, np.column_stack([w[:, None] * p, w]), degree, time_s, "NURBS")
     return out[:, :-1] / out[:, -1:]
 
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from motionpath.errors import InputError
 from motionpath.splines.interval import check_in_interval
-from motionpath.splines.segmented import Segmented, check_nu
+from motionpath.splines.segmented import Segmented, check_nu, checked_breakpoints
 
 # Factor applied to coefficient row i when differentiating nu times (rows: x^3, x^2, x, 1).
 _DERIVATIVE_ROWS = {
@@ -41,14 +41,8 @@ class PiecewiseCubic(Segmented):
     __slots__ = ("breakpoints", "coeffs")
 
     def __init__(self, breakpoints: np.ndarray, coeffs: np.ndarray):
-        bp = np.array(breakpoints, dtype=float)
+        bp = checked_breakpoints(breakpoints)
         c = np.array(coeffs, dtype=float)
-        if bp.ndim != 1 or bp.size < 2:
-            raise InputError(
-                f"`breakpoints` must be 1-D with at least 2 values, got shape {bp.shape}"
-            )
-        if not np.all(np.diff(bp) > 0):
-            raise InputError("`breakpoints` must be strictly increasing")
         if c.ndim != 3 or c.shape[0] != 4 or c.shape[1] != bp.size - 1:
             raise InputError(f"`coeffs` must have shape (4, {bp.size - 1}, axes), got {c.shape}")
         if not np.all(np.isfinite(c)):

@@ -30,7 +30,7 @@ from numpy.polynomial import polynomial as P
 
 from motionpath.errors import InputError
 from motionpath.splines.interval import check_in_interval
-from motionpath.splines.segmented import Segmented, check_nu
+from motionpath.splines.segmented import Segmented, check_nu, checked_breakpoints
 
 #: Leibniz coefficients binom(nu, j) for the quotient rule, nu = 0..3.
 _BINOM = {1: (1,), 2: (2, 1), 3: (3, 3, 1)}
@@ -49,15 +49,9 @@ class RationalCurve(Segmented):
     __slots__ = ("breakpoints", "numerator", "denominator")
 
     def __init__(self, breakpoints: np.ndarray, numerator: np.ndarray, denominator: np.ndarray):
-        bp = np.array(breakpoints, dtype=float)
+        bp = checked_breakpoints(breakpoints)
         num = np.array(numerator, dtype=float)
         den = np.array(denominator, dtype=float)
-        if bp.ndim != 1 or bp.size < 2:
-            raise InputError(
-                f"`breakpoints` must be 1-D with at least 2 values, got shape {bp.shape}"
-            )
-        if not np.all(np.diff(bp) > 0):
-            raise InputError("`breakpoints` must be strictly increasing")
         segs = bp.size - 1
         if num.ndim != 3 or num.shape[:2] != (4, segs):
             raise InputError(f"`numerator` must have shape (4, {segs}, axes), got {num.shape}")

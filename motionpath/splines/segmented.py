@@ -39,6 +39,16 @@ class Segmented:
         return t
 
 
+def checked_breakpoints(breakpoints) -> np.ndarray:
+    """breakpoints as a 1-D float array of at least 2 strictly increasing values."""
+    bp = np.array(breakpoints, dtype=float)
+    if bp.ndim != 1 or bp.size < 2:
+        raise InputError(f"`breakpoints` must be 1-D with at least 2 values, got shape {bp.shape}")
+    if not np.all(np.diff(bp) > 0):
+        raise InputError("`breakpoints` must be strictly increasing")
+    return bp
+
+
 def check_nu(nu: int) -> None:
     if nu not in DERIVATIVES:
         raise InputError(f"`nu` must be 0, 1, 2 or 3, got {nu!r}")
