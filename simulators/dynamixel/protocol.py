@@ -189,19 +189,10 @@ def build_packet_v1(dxl_id: int, first: int, params: bytes = b"") -> bytes:
     return HEADER_V1 + body + bytes((checksum_v1(body),))
 
 
-class PacketParserV1:
+class PacketParserV1(PacketParser):
     """Incremental parser of Protocol 1.0 packets (`Packet`, `crc_ok` = checksum matched);
-    resynchronises on FF FF. A Protocol 2.0 header (FF FF FD 00) is skipped: no packet."""
-
-    def __init__(self) -> None:
-        self._buf = bytearray()
-
-    def clear(self) -> None:
-        self._buf.clear()
-
-    @property
-    def pending(self) -> int:
-        return len(self._buf)
+    resynchronises on FF FF. A Protocol 2.0 header (FF FF FD 00) is skipped: no packet. The
+    buffer, `clear` and `pending` are Protocol 2.0's."""
 
     def feed(self, data: bytes) -> list[Packet]:
         buf = self._buf
