@@ -1,7 +1,7 @@
 # A pan/tilt head (two Dynamixel servos in the demo): look left, sweep right, come back to centre.
 name: Pan/tilt sweep
 rate: 100
-interpolation: {type: natural, ends: clamped}   # C2: no acceleration steps anywhere
+interpolation: {type: natural, ends: rest}   # C2 inside, and it starts and stops at rest with no acceleration step
 channels:
   pan:
     unit: deg

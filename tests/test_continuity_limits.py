@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from motionpath.checks.continuity import analyze_channels, analyze_groups
+from motionpath.checks.continuity import analyze_channels, analyze_groups, end_steps
 from motionpath.checks.limits import check_limits, segment_extrema
 from motionpath.curves.build import build_curves
 from motionpath.io.pathfile import parse_path
@@ -98,21 +98,52 @@ def test_limits_report_the_exact_worst_case_between_samples():
     assert reports["velocity"].ok
 
 
-def test_velocity_jump_counts_as_acceleration_at_the_rate():
+@pytest.mark.parametrize("rate_hz", [25.0, 100.0, 1000.0])
+def test_a_velocity_step_is_refused_as_a_step_whatever_the_rate(rate_hz):
     path = path_with("linear", limits="acceleration: 500")
-    report = next(r for r in check_limits(path, build_curves(path), rate_hz=100.0))
-    # chord slopes; the rig starts and ends at rest, each jump happens within 10 ms
+    report = next(r for r in check_limits(path, build_curves(path), rate_hz=rate_hz))
+    # chord slopes; the rig starts and ends at rest: each corner is a step of velocity
     slopes = np.array([0, 10 / 1.3, 2 / 0.7, -8 / 1.5, -3 / 1.5, 0])
-    jumps = np.abs(np.diff(slopes))
-    assert report.time_s == [0, 1.3, 2, 3.5, 5][int(np.argmax(jumps))] == 2.0
-    assert report.value == pytest.approx(jumps.max() * 100)
-    assert not report.ok
+    jumps = np.diff(slopes)
+    worst = int(np.argmax(np.abs(jumps)))
+    assert report.time_s == [0, 1.3, 2, 3.5, 5][worst] == 2.0
+    assert report.step == pytest.approx(jumps[worst]) and report.key == 2
+    assert report.ratio == np.inf and not report.ok
+    assert report.describe().startswith(f"x velocity step {jumps[worst]:+.6g} mm/s at t=2.0000 s")
+    assert "acceleration there is unbounded, whatever the rate" in report.describe()
+    assert report.as_dict()["value"] is None and report.as_dict()["step_kind"] == "velocity"
+
+
+def test_a_clamped_natural_spline_steps_its_acceleration_from_rest_and_rest_ends_do_not():
+    clamped = path_with("natural", limits="jerk: 1e6")
+    r = check_limits(clamped, build_curves(clamped), 1000.0)[0]
+    a0 = build_curves(clamped).channels[0](0.0, 2)[0, 0]
+    assert r.time_s == 0.0 and r.step == pytest.approx(a0) and r.key == 0 and not r.ok
+    assert "`ends: rest`" in r.note and "jerk there is unbounded" in r.describe()
+    rest = path_with("natural", limits="jerk: 1e6", ends="rest")
+    curves = build_curves(rest)
+    r = check_limits(rest, curves, 1000.0)[0]
+    assert r.ok and r.step == 0.0
+    x = curves.channels[0]
+    for t in (0.0, 5.0):
+        assert abs(x(t, 1)[0, 0]) < 1e-12 and abs(x(t, 2)[0, 0]) < 1e-12
+    assert end_steps(curves) == [] and len(end_steps(build_curves(clamped))) == 4
+    # C2 inside: the added breakpoints are no knots, the keys' classes are unchanged
+    assert classes(rest) == ["C2"] * 3
+
+
+def test_rounding_at_a_knot_is_no_step():
+    # a C1 family: its velocity is continuous, to rounding, at every knot
+    path = path_with("catmull-rom", limits="acceleration: 1e6")
+    report = check_limits(path, build_curves(path), 100.0)[0]
+    assert report.step == 0.0 and report.ok and np.isfinite(report.value)
 
 
 def test_natural_ends_start_moving_which_counts_from_rest():
     path = path_with("natural", limits="acceleration: 50", ends="natural")
     r = check_limits(path, build_curves(path), 100.0)[0]
     v0 = build_curves(path).channels[0](0.0, 1)[0, 0]
-    assert r.value == pytest.approx(abs(v0) * 100) and not r.ok
+    assert r.time_s == 0.0 and r.step == pytest.approx(v0) and not r.ok
+    assert "starts moving where the machine is at rest" in r.note
     clamped = path_with("natural", limits="acceleration: 50")
     assert check_limits(clamped, build_curves(clamped), 100.0)[0].ok

@@ -236,15 +236,15 @@ def test_limits_on_the_orbit_are_exact():
     peak = RADIUS * 4 * math.tan(math.pi / 8) / 3
     speed = np.linalg.norm(curves.group("position")(t, 1), axis=1)
     assert speed.max() == pytest.approx(peak, rel=1e-10)
-    # the acceleration jumps at the joints (C1), and from rest at the ends: a jerk of
-    # |jump| * rate, or the curve's own jerk where that is larger
+    # the acceleration jumps at the joints (C1), and from rest at the ends: steps of
+    # acceleration, which a jerk limit refuses whatever the rate; the largest is reported
     tau = math.tan(math.pi / 8)
     jump = 32 * RADIUS * tau**3 / ((1 + tau**2) ** 2 * 9.0)
     x = curves.channels[path.index_of("x")]
     ends = [abs(x.one_sided(0, 2, "right")[0]), abs(x.one_sided(x.segments, 2, "left")[0])]
-    jerk = max(np.max(np.abs(x(t, 3))), 100.0 * max(jump, *ends))
-    assert abs(reports[("x", "jerk")].value) == pytest.approx(jerk, rel=1e-9)
-    assert not reports[("x", "jerk")].ok
+    r = reports[("x", "jerk")]
+    assert abs(r.step) == pytest.approx(max(jump, *ends), rel=1e-9)
+    assert not r.ok and r.ratio == np.inf and r.step_kind == "acceleration"
 
 
 def test_segment_extrema_finds_the_roots():

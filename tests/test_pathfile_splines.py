@@ -108,6 +108,20 @@ CASES = [
         17,
         "group 'g': 'b' has knots uniform but 'a' has keyframes; one curve needs one knot vector",
     ),
+    (
+        "channels: {a: {interpolation: {type: linear, ends: rest}}}\n" + KEYS,
+        1,
+        52,
+        "`ends: rest` needs one of natural, hermite, cardinal, catmull-rom, kochanek-bartels, "
+        "not linear",
+    ),
+    (
+        "channels: {a: {}}\nrotations:\n  r: {form: quaternion, interpolation: {ends: rest}}\n"
+        + KEYS,
+        3,
+        47,
+        "ends must be one of natural, clamped, got 'rest'",
+    ),
 ]
 
 

@@ -10,7 +10,7 @@ import io
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from motionpath.devices.drivers.loopback import LoopbackDevice
@@ -241,6 +241,8 @@ def _goals_in_force(device) -> tuple[np.ndarray, np.ndarray]:
 
 
 @settings(max_examples=8, deadline=None)
+# a stall during the first ramp's slow start (the held goal is between samples 102 and 103)
+@example(stalls=[(102, 3.0), (120, 3.0)])
 @given(
     stalls=st.lists(
         st.tuples(st.integers(80, 480), st.floats(2.5, 40.0)),

@@ -349,7 +349,8 @@ def test_gate_refuses_positions_outside_the_device_range() -> None:
 
 def test_gate_refuses_a_path_that_starts_in_motion() -> None:
     natural = PATH.replace("ends: clamped", "ends: natural")
-    with pytest.raises(LimitExceededError, match="pan acceleration .* path limit 120"):
+    # a velocity step from rest: refused whatever the rate
+    with pytest.raises(LimitExceededError, match="pan velocity step .* path limit is 120"):
         make(natural)
 
 

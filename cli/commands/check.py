@@ -23,9 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="For every interior knot and channel: the continuity class reached and the "
         "jumps in position, velocity and acceleration; for channel groups also the "
         "geometric class. For every limit in the file: the worst value and when. "
-        "Peaks are exact on the curve, not only at samples; an acceleration jump "
-        "counts as jerk |jump| * rate. Exit 0 within limits, 1 when a limit is "
-        "exceeded, 2 on invalid input. A device file (one with `driver:`) is validated "
+        "Peaks are exact on the curve, not only at samples; a step (a velocity jump where an "
+        "acceleration limit is set, an acceleration jump where a jerk limit is, or a step "
+        "from rest at an end) is refused whatever the rate. Exit 0 within limits, 1 when a "
+        "limit is exceeded, 2 on invalid input. A device file (one with `driver:`) is validated "
         "as `stream` would, its settings and axis map by the driver, without opening it.",
         formatter_class=HelpFormatter,
         epilog="examples:\n  motionpath check configs/robot-joints.yaml\n"
@@ -74,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
             "groups": [g.as_dict() for g in groups],
             "produced": list(oriented.produced_names),
             "rotations": [k.as_dict() for k in rot_knots],
+            "ends": [e.as_dict() for e in report.ends],
             "limits": [r.as_dict() for r in limits],
         }
         if report.curves.fits:
@@ -86,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(doc, indent=2))
     else:
         text = render_text(args.file, path, rate, knots, groups, limits, ok, oriented, rot_knots)
+        if jumps is None and not path.closed:
+            text = _with_ends(text, report.ends, path)
         if jumps is not None:
             text = _with_timing(text, timed, jumps, path)
         if report.curves.fits:
@@ -100,6 +104,28 @@ def run(args: argparse.Namespace) -> int:
             text += f"\n  {r.describe()}"
         print(text)
     return 0 if ok else 1
+
+
+def _with_ends(text: str, ends, path) -> str:
+    """Insert the steps from rest at the path's ends before the limits section."""
+    units = {c.name: c.unit for c in path.channels}
+    head = ["ends (the machine is at rest before the start and after the end)"]
+    if not ends:
+        head.append("  every channel starts and stops with zero velocity and acceleration")
+    width = max(len(n) for n in units)
+    for e in ends:
+        remedy = (
+            "`ends: clamped` or `ends: rest` starts and stops at rest"
+            if e.kind == "velocity"
+            else "`ends: rest` starts and stops without one"
+        )
+        head.append(
+            f"  t={e.time_s:9.4f} s  {e.end:<5}  {e.channel:<{width}}  {e.kind} step "
+            f"{e.size:+.6g} {with_suffix(units[e.channel], e.kind)} from rest; {remedy}"
+        )
+    marker = "limits (worst case of each)"
+    i = text.index(marker)
+    return text[:i] + "\n".join(head) + "\n\n" + text[i:]
 
 
 def bezier_representation(curves) -> list[dict]:
@@ -215,6 +241,12 @@ def render_text(file, path, rate, knots, groups, limits, ok, oriented=None, rot_
         pct = "" if r.kind == "position" else f" ({100 * abs(r.value) / r.limit:.0f}%)"
         whose = f" ({r.source})" if r.source else ""
         note = f"  [{r.note}]" if r.note else ""
+        if r.step:
+            out.append(
+                f"  {r.channel:<{width}}  {r.kind:<12} limit {lim:<22} "
+                f"{r.step_text()}: unbounded  REFUSED{whose}{note}"
+            )
+            continue
         out.append(
             f"  {r.channel:<{width}}  {r.kind:<12} limit {lim:<22} worst {r.value:+.6g} "
             f"at t={r.time_s:.4f} s  {verdict}{pct}{whose}{note}"

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motionpath.checks.limits import key_at
 from motionpath.curves.build import PathCurves
 from motionpath.model.record import DictRecord
 from motionpath.splines import PiecewiseCubic
@@ -105,7 +106,7 @@ def analyze_channels(curves: PathCurves) -> list[KnotReport]:
                     index=knot,
                     time_s=t,
                     channel=ch.name,
-                    keyframe=_keyframe_at(path.keyframe_time_s, t),
+                    keyframe=key_at(path.keyframe_time_s, t),
                     cls=cls,
                     jumps={kind: float(jumps[nu, 0]) for nu, kind in enumerate(KINDS)},
                 )
@@ -114,10 +115,39 @@ def analyze_channels(curves: PathCurves) -> list[KnotReport]:
     return reports
 
 
-def _keyframe_at(key_times: np.ndarray, t: float) -> int | None:
-    i = int(np.argmin(np.abs(key_times - t)))
-    span = key_times[-1] - key_times[0]
-    return i if abs(key_times[i] - t) <= 1e-6 * span else None
+@dataclass(frozen=True)
+class EndStep(DictRecord):
+    """A channel leaving rest with a step at an end of an open path: `size` of `kind`
+    (velocity or acceleration, unit/s^nu) as right minus left, the machine at rest outside."""
+
+    channel: str
+    end: str  # "start" or "end"
+    time_s: float
+    kind: str
+    size: float
+
+
+def end_steps(curves: PathCurves) -> list[EndStep]:
+    """The velocity and acceleration steps from rest at both ends of every channel of an open
+    path (none for a closed one), above the tolerance of the knots' classes."""
+    path = curves.path
+    if path.closed:
+        return []
+    lo, hi = path.interval
+    found = []
+    for ch, curve in zip(path.channels, curves.channels, strict=True):
+        scale = _scales(curve, hi - lo)
+        for end, knot, side, sign in (
+            ("start", 0, "right", 1.0),
+            ("end", curve.segments, "left", -1.0),
+        ):
+            for nu, kind in ((1, "velocity"), (2, "acceleration")):
+                value = float(curve.one_sided(knot, nu, side)[0])
+                if abs(value) > RELATIVE_TOLERANCE * scale[nu]:
+                    t = float(curve.breakpoints[knot])
+                    found.append(EndStep(ch.name, end, t, kind, sign * value))
+    found.sort(key=lambda e: (e.time_s, path.index_of(e.channel)))
+    return found
 
 
 def analyze_groups(curves: PathCurves) -> list[GroupKnotReport]:

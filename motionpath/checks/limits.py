@@ -3,10 +3,12 @@
 On piecewise cubics the peaks are exact (endpoints and the roots of the next derivative of each
 segment), so nothing between samples escapes; on rational (NURBS) curves too, from the real roots
 of the next derivative's numerator polynomial (`splines.rational.segment_extrema`). A jump at a
-knot happens within one sample period: a velocity jump (C0 knot) counts as an acceleration of
-|jump| * rate, an acceleration jump (C1 knot) as a jerk of |jump| * rate, a position jump (step)
-as a velocity. An open path
-starts and ends at rest: a velocity (or acceleration) at its ends is a jump from rest.
+knot is a step: a velocity step (a C0 knot) makes the acceleration unbounded there, an
+acceleration step (a C1 knot) the jerk, a position step the velocity, whatever the rate the path is
+sampled at. Where the limit of the derivative above is set, a step is refused and reported as what
+it is: its size, time and key (`LimitReport.step`). Rounding is no step (below `STEP_TOLERANCE` of
+the derivative's scale). An open path starts and ends at rest: a velocity (or acceleration) at its
+ends is a step from rest.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ from motionpath.model.limits import DERIVATIVE_ORDER, KINDS, LimitReport, Limits
 from motionpath.model.path import Path
 from motionpath.sampling.samples import TimeCurve, sample
 from motionpath.splines import PiecewiseCubic, rational
+
+#: A jump counts as a step above this fraction of the derivative's scale (as continuity counts it).
+STEP_TOLERANCE = 1e-8
 
 
 def segment_extrema(curve: PiecewiseCubic, nu: int) -> tuple[np.ndarray, np.ndarray]:
@@ -64,24 +69,43 @@ def _extreme(times: np.ndarray, vals: np.ndarray, kind: str, limit) -> tuple[flo
 
 
 def knot_jumps(curve: PiecewiseCubic, nu: int, from_rest: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Times and |jump| of the nu-th derivative at the interior knots of a 1-axis curve; with
-    `from_rest` (nu >= 1) also at both ends, where the machine is at rest outside the path."""
+    """Times and signed jump (right - left) of the nu-th derivative at the interior knots of a
+    1-axis curve; with `from_rest` (nu >= 1) also at both ends, where the machine is at rest
+    outside the path."""
     knots = np.arange(1, curve.segments)
     left = np.array([curve.one_sided(k, nu, "left")[0] for k in knots])
     right = np.array([curve.one_sided(k, nu, "right")[0] for k in knots])
-    times, jumps = curve.breakpoints[knots], np.abs(right - left)
+    times, jumps = curve.breakpoints[knots], right - left
     if from_rest and nu >= 1:
-        start = abs(curve.one_sided(0, nu, "right")[0])
-        end = abs(curve.one_sided(curve.segments, nu, "left")[0])
+        start = curve.one_sided(0, nu, "right")[0]
+        end = -curve.one_sided(curve.segments, nu, "left")[0]
         times = np.r_[curve.breakpoints[0], times, curve.breakpoints[-1]]
         jumps = np.r_[start, jumps, end]
     return times, jumps
 
 
+def steps(curve: PiecewiseCubic, nu: int, from_rest: bool, duration_s: float):
+    """(times, signed sizes) of the steps of the nu-th derivative (see `knot_jumps`): the jumps
+    above STEP_TOLERANCE of the derivative's scale (its range over the curve per second^nu)."""
+    times, jumps = knot_jumps(curve, nu, from_rest)
+    if jumps.size == 0:
+        return times, jumps
+    t2, v2 = segment_extrema(curve, nu)
+    scale = float(np.max(np.abs(v2))) if v2.size else 0.0
+    rat = isinstance(curve, rational.RationalCurve)
+    starts = curve.values_at_starts() if rat else curve.coeffs[3]
+    # as continuity's scale: the range, and a thousandth of the size of the values (rounding)
+    size = float(np.ptp(starts)) + 1e-3 * float(np.max(np.abs(starts)))
+    scale = max(scale, size / duration_s**nu, 1e-300)
+    big = np.abs(jumps) > STEP_TOLERANCE * scale
+    return times[big], jumps[big]
+
+
 def check_limits(path: Path, curve: TimeCurve, rate_hz: float) -> list[LimitReport]:
     """Every limit of every channel, worst case first per channel in the order of KINDS.
 
-    Exact on `PathCurves`; on any other time curve (a retimed path) on its samples at `rate_hz`.
+    Exact on `PathCurves` (a step of the derivative below a limit is refused whatever the rate:
+    `LimitReport.step`); on any other time curve (a retimed path) on its samples at `rate_hz`.
     """
     reports = []
     dense = (
@@ -89,6 +113,7 @@ def check_limits(path: Path, curve: TimeCurve, rate_hz: float) -> list[LimitRepo
         if isinstance(curve, PathCurves)
         else sample(curve, path.channel_names, rate_hz, derivatives=3)
     )
+    lo, hi = path.interval
     for i, ch in enumerate(path.channels):
         limits: Limits = ch.limits
         for kind in KINDS:
@@ -102,15 +127,76 @@ def check_limits(path: Path, curve: TimeCurve, rate_hz: float) -> list[LimitRepo
                 t2, v2 = segment_extrema(curve.channels[i], nu)
                 times, vals = t2[:, 0], v2[:, 0]
             value, time_s = _extreme(times, vals, kind, limit)
+            step = 0.0
             if nu > 0 and dense is None:
-                # a jump of the (nu-1)-th derivative happens within one sample period
-                kt, jumps = knot_jumps(curve.channels[i], nu - 1, not path.closed)
-                j = int(np.argmax(jumps)) if jumps.size else 0
-                if jumps.size and jumps[j] * rate_hz > abs(value):
-                    value, time_s = float(jumps[j] * rate_hz), float(kt[j])
+                kt, sizes = steps(curve.channels[i], nu - 1, not path.closed, hi - lo)
+                if sizes.size:
+                    j = int(np.argmax(np.abs(sizes)))
+                    step, time_s = float(sizes[j]), float(kt[j])
+                    value = float(np.copysign(np.inf, step))
             reports.append(
                 LimitReport(
-                    ch.name, kind, limit, value, time_s, within(kind, limit, value), ch.unit
-                )
+                    ch.name,
+                    kind,
+                    limit,
+                    value,
+                    time_s,
+                    not step and within(kind, limit, value),
+                    ch.unit,
+                    note=step_cause(ch, nu - 1, time_s, (lo, hi)) if step else "",
+                    step=step,
+                    key=key_at(path.keyframe_time_s, time_s) if step else None,
+                )  # fmt: skip
             )
     return reports
+
+
+def step_cause(channel, nu: int, time_s: float, interval: tuple[float, float]) -> str:
+    """Why the nu-th derivative of `channel` steps at time_s, and the change that removes it."""
+    interp = channel.interpolation
+    k = channel.keys
+    span = interval[1] - interval[0]
+    at_end = min(abs(time_s - interval[0]), abs(time_s - interval[1])) <= 1e-9 * span
+    if at_end:
+        side = "starts" if abs(time_s - interval[0]) <= 1e-9 * span else "stops"
+        if nu == 1:
+            return (
+                f"it {side} moving where the machine is at rest: `ends: clamped` or "
+                "`ends: rest` starts and stops at rest"
+            )
+        if nu == 2:
+            return (
+                f"it {side} with an acceleration from rest: `ends: rest` starts and stops "
+                "with zero velocity and acceleration"
+            )
+        return f"it {side} away from rest"
+    near = np.flatnonzero(np.abs(k.time_s - time_s) <= 1e-9 * span)
+    i = int(near[0]) if near.size else None
+    if interp.type == "step" or nu == 0:
+        return "a step of position: a `step` interpolation or keys at the same time"
+    if nu == 1 and i is not None:
+        if (
+            np.isfinite(k.velocity_in[i])
+            and np.isfinite(k.velocity_out[i])
+            and (k.velocity_in[i] != k.velocity_out[i])
+        ):
+            return "its in_tangent and out_tangent differ: give one `tangent`"
+        if interp.type == "kochanek-bartels" and k.continuity[i] != 0:
+            return (
+                f"its `continuity: {k.continuity[i]:g}`: continuity 0 makes the velocity continuous"
+            )
+        if interp.type == "linear":
+            return "a corner of linear interpolation: a smooth family (natural) has none"
+    if nu == 2:
+        return (
+            f"the {interp.type} family is C1 here: `natural` (C2) or a B-spline has no "
+            "acceleration step"
+        )
+    return ""
+
+
+def key_at(key_times: np.ndarray, time_s: float) -> int | None:
+    """The index of the keyframe at time_s (to 1e-6 of the path's span), or None."""
+    i = int(np.argmin(np.abs(key_times - time_s)))
+    span = key_times[-1] - key_times[0]
+    return i if abs(key_times[i] - time_s) <= 1e-6 * span else None

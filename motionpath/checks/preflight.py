@@ -26,10 +26,12 @@ import numpy as np
 
 from motionpath.checks.axis_units import fit_units
 from motionpath.checks.continuity import (
+    EndStep,
     GroupKnotReport,
     KnotReport,
     analyze_channels,
     analyze_groups,
+    end_steps,
 )
 from motionpath.checks.device_limits import AxisLimits, combined_limits, trajectory_reports
 from motionpath.checks.limits import check_limits
@@ -90,6 +92,9 @@ class Preflight:
     groups: tuple[GroupKnotReport, ...]
     rotation_knots: tuple[RotationKnotReport, ...]
     stream_jumps: tuple[StreamJump, ...] | None
+    #: steps from rest at the ends of the keyframe curves (keyframe timing; a retimed law
+    #: starts and stops on its own terms, see `stream_jumps`)
+    ends: tuple[EndStep, ...] = ()
     device: DeviceConfig | None = None
     axis_limits: tuple[AxisLimits, ...] = ()
     time_s: np.ndarray | None = None
@@ -168,7 +173,8 @@ def preflight(
     return Preflight(
         path, curves, law, rate, timed, oriented, stream_path, stream_curve, tuple(reports),
         knots=tuple(analyze_channels(curves)), groups=tuple(analyze_groups(curves)),
-        rotation_knots=tuple(rotation_knots(oriented)), stream_jumps=jumps, device=device,
+        rotation_knots=tuple(rotation_knots(oriented)), stream_jumps=jumps,
+        ends=() if jumps is not None else tuple(end_steps(curves)), device=device,
         axis_limits=axis_limits, time_s=time_s, positions=positions,
     )  # fmt: skip
 

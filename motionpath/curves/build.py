@@ -12,6 +12,7 @@ from motionpath.splines import PiecewiseCubic, build_curve, stack_axes
 from motionpath.splines.bezier_fit import BezierFit, fit_bezier, merge_axes
 from motionpath.splines.interval import check_in_interval
 from motionpath.splines.rational import RationalCurve, stack_rational
+from motionpath.splines.rest_ends import rest_end_times
 
 
 @dataclass(frozen=True, eq=False)
@@ -26,14 +27,21 @@ class PathCurves:
     fits: tuple[BezierFit | None, ...] = ()
 
     def internal_s(self, names: tuple[str, ...] | None = None) -> np.ndarray:
-        """Breakpoint times that only subdivide a Bezier segment (no knots: value and velocity
-        are continuous there by construction) of the named channels (default: all)."""
+        """Breakpoint times that only subdivide a segment between keys (no knots: a Bezier
+        segment's pieces, the thirds of an `ends: rest` end segment) of the named channels
+        (default: all)."""
         names = self.path.channel_names if names is None else names
         found = [
             f.internal_s
             for f, n in zip(self.fits, self.path.channel_names, strict=False)
             if f is not None and n in names
         ]
+        found += [
+            rest_end_times(c.keys.time_s)
+            for c in self.path.channels
+            if c.name in names and c.interpolation.ends == "rest" and not self.path.closed
+            and c.keys.time_s.size > 1
+        ]  # fmt: skip
         return np.concatenate(found) if found else np.zeros(0)
 
     @property

@@ -50,12 +50,19 @@ class Rejoin:
 
 
 def plan_rejoin(
-    samples: np.ndarray, held_s: float, limits: list[AxisLimits], period_s: float
+    samples: np.ndarray,
+    held_s: float,
+    limits: list[AxisLimits],
+    period_s: float,
+    held: np.ndarray | None = None,
 ) -> Rejoin:
     """The shortest ramp from rest at path position held_s (in samples; the machine holds the
-    goal there) back onto the path `samples` (N, C), spaced `period_s` in path time, and the
-    rest of the path after it; see the module docstring. Every goal of the result, from rest,
-    keeps every limit as finite differences at the period, or `RejoinError`."""
+    goal there, `held` (C,) when the caller knows it) back onto the path `samples` (N, C),
+    spaced `period_s` in path time, and the rest of the path after it; see the module
+    docstring. Every goal of the result, from rest at the held goal, keeps every limit as
+    finite differences at the period, or `RejoinError`. Goals between samples are the one
+    Catmull-Rom curve through all the samples, so a ramp cut short by another stall is held on
+    a point of the same curve the next ramp starts from."""
     last = samples.shape[0] - 1
     whole = abs(held_s - round(held_s)) < 1e-9
     if whole:  # the planned samples themselves
@@ -66,17 +73,18 @@ def plan_rejoin(
         if base_s[-1] < last:
             base_s = np.append(base_s, last)
         base = _catmull_rom(samples, base_s)
-    rest = np.repeat(base[:1], 3, axis=0)
+    rest = np.repeat(base[:1] if held is None else np.asarray(held, float)[None], 3, axis=0)
     max_cycles = max(3, int(MAX_RAMP_S / period_s))
     tried = 3
     while tried <= max_cycles:
         m = tried | 1  # odd: the rates sum to (m + 1) / 2, a whole number of samples
         ramp_s = np.minimum(np.cumsum(_smoothstep_rates(m)), base.shape[0] - 1)
         resume = (m + 1) // 2 + 1  # the ramp's last goal is base[resume - 1]
-        ramp = _catmull_rom(base, ramp_s)
+        path_s = np.interp(ramp_s, np.arange(base_s.size), base_s)
+        ramp = _catmull_rom(samples, path_s)
         rows = np.vstack([ramp, base[resume:]])
         if _within(np.vstack([rest, rows]), limits, period_s):
-            s = np.concatenate([np.interp(ramp_s, np.arange(base_s.size), base_s), base_s[resume:]])
+            s = np.concatenate([path_s, base_s[resume:]])
             return Rejoin(rows, s, m, (m - 1) / 2 * period_s)
         tried = int(tried * 1.5) + 1
     raise RejoinError(

@@ -509,7 +509,8 @@ class Streamer(PlanRunner):
         path). Returns the new (rows, offsets, samples, pos_s), the first row one period after
         grid_s (the deadline just passed, so the deadlines stay on their grid)."""
         held_s = pos_s[k - 1] if k > 0 and np.isfinite(pos_s[k - 1]) else pos_s[k]
-        rej = plan_rejoin(self.plan.positions, float(held_s), self.limits, self.period_s)
+        held = self._last[1] if self._last is not None else None
+        rej = plan_rejoin(self.plan.positions, float(held_s), self.limits, self.period_s, held)
         st = self.stats
         st.rejoins += 1
         st.rejoin_behind_s += rej.behind_s

@@ -44,6 +44,7 @@ from motionpath.orientation import (
 )
 from motionpath.orientation.conversions import check_euler_seq
 from motionpath.orientation.rotation_curve import key_curve
+from motionpath.splines.tangents import TANGENT_ENDS
 from motionpath.units import canonical
 
 ROTATION_KEYS = ("form", "degrees", "interpolation", "output", "limits")
@@ -193,6 +194,7 @@ def _head(name: str, spec: Any, at: SourceLocation, where: SourceLocation) -> _G
         ROTATION_FAMILIES,
         unknown="rotation interpolation",
         tcb_family="kochanek-bartels",
+        ends=TANGENT_ENDS,
     )
     limits = RotationLimits()
     if "limits" in m:

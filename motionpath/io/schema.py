@@ -13,7 +13,7 @@ from motionpath.model.limits import KINDS, Limits
 from motionpath.model.path import Interpolation
 from motionpath.model.timing import MAX_RATE_HZ, MAX_SAMPLES  # noqa: F401 (re-read by the readers)
 from motionpath.splines.bspline import KNOT_RULES
-from motionpath.splines.families import APPROXIMATING
+from motionpath.splines.families import APPROXIMATING, REST_FAMILIES
 from motionpath.splines.nurbs import DEGREES, WEIGHT_RANGE
 from motionpath.splines.tangents import ENDS
 from motionpath.units import check_unit
@@ -216,10 +216,11 @@ def parse_interpolation(
     families: tuple[str, ...],
     unknown: str = "interpolation type",
     tcb_family: str | None = None,
+    ends: tuple[str, ...] = ENDS,
 ) -> Interpolation:
     """`owner`'s `interpolation:` mapping over `base` (`base` itself when there is none): `type`
     one of `families` (else "unknown {unknown} ..."), tension/continuity/bias within [-1, 1]
-    (non-zero only with `type: {tcb_family}` when that is given), `ends` one of ENDS."""
+    (non-zero only with `type: {tcb_family}` when that is given), `ends` one of `ends`."""
     if "interpolation" not in owner:
         return base
     m = require_map(owner["interpolation"], owner.at("interpolation"), what)
@@ -240,11 +241,17 @@ def parse_interpolation(
                     f"{what}: {key} needs `type: {tcb_family}`, not {fields['type']}", m.at(key)
                 )
     if "ends" in m:
-        if m["ends"] not in ENDS:
+        if m["ends"] not in ends:
             raise PathFileError(
-                f"ends must be one of {', '.join(ENDS)}, got {m['ends']!r}", m.at("ends")
+                f"ends must be one of {', '.join(ends)}, got {m['ends']!r}", m.at("ends")
             )
         fields["ends"] = m["ends"]
+        if fields["ends"] == "rest" and fields["type"] not in REST_FAMILIES:
+            raise PathFileError(
+                f"{what}: `ends: rest` needs one of {', '.join(REST_FAMILIES)}, "
+                f"not {fields['type']}",
+                m.at("ends"),
+            )
         if fields["type"] in APPROXIMATING and fields["ends"] != "clamped":
             raise PathFileError(
                 f"{what}: {fields['type']} curves start at their first control point and end at "

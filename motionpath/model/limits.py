@@ -78,10 +78,23 @@ class LimitReport:
     unit: str = ""
     source: str = ""
     note: str = ""  # what was measured when it is not the curve itself, e.g. "on the samples sent"
+    #: a step of the derivative below this kind at time_s (right minus left, e.g. a velocity step
+    #: in unit/s for an acceleration limit): the derivative itself is unbounded there, whatever
+    #: the rate (a C0 knot, or a velocity at an end where the machine is at rest); 0.0 for none
+    step: float = 0.0
+    key: int | None = None  # the keyframe the step is at, when it is at one
+
+    @property
+    def step_kind(self) -> str:
+        """What steps: `velocity` for an acceleration limit."""
+        return KINDS[DERIVATIVE_ORDER[self.kind] - 1]
 
     @property
     def ratio(self) -> float:
-        """|value| / limit for magnitude limits; for position, how far the value goes outside."""
+        """|value| / limit for magnitude limits; for position, how far the value goes outside;
+        infinite for a step."""
+        if self.step:
+            return float("inf")
         if self.kind == "position":
             lo, hi = self.limit
             return float(max(0.0, (lo - self.value) / (hi - lo), (self.value - hi) / (hi - lo)))
@@ -100,10 +113,21 @@ class LimitReport:
         verb = "is outside" if self.kind == "position" else "exceeds"
         whose = f"the {self.source or 'path'} limit"
         note = f" ({self.note})" if self.note else ""
+        if self.step:
+            return (
+                f"{self.channel} {self.step_text()}: its {self.kind} there is unbounded, "
+                f"whatever the rate ({whose} is {self.limit_text()}){note}"
+            )
         return (
             f"{self.channel} {self.kind.replace('_', ' ')} {self.value:+.6g} {u}".rstrip()
             + f" {verb} {whose} {self.limit_text()} at t={self.time_s:.4f} s{note}"
         )
+
+    def step_text(self) -> str:
+        """`velocity step +50 mm/s at t=1.0000 s (key 1)`, or from rest at an end."""
+        u = with_suffix(self.unit, self.step_kind)
+        key = f" (key {self.key})" if self.key is not None else ""
+        return f"{self.step_kind} step {self.step:+.6g} {u} at t={self.time_s:.4f} s{key}"
 
     def as_dict(self) -> dict:
         limit = list(self.limit) if isinstance(self.limit, tuple) else self.limit
@@ -120,4 +144,10 @@ class LimitReport:
             out["source"] = self.source
         if self.note:
             out["note"] = self.note
+        if self.step:
+            out["step"] = self.step
+            out["step_kind"] = self.step_kind
+            out["value"] = None  # unbounded (JSON has no infinity)
+            if self.key is not None:
+                out["key"] = self.key
         return out

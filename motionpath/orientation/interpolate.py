@@ -39,7 +39,7 @@ import numpy as np
 from motionpath.errors import InputError
 from motionpath.orientation import quaternion as qt
 from motionpath.splines.interval import check_in_interval
-from motionpath.splines.tangents import check_ends, kochanek_bartels_velocities
+from motionpath.splines.tangents import TANGENT_ENDS, check_ends, kochanek_bartels_velocities
 
 FAMILIES = ("slerp", "catmull-rom", "kochanek-bartels", "squad")
 FRAMES = ("world", "body")
@@ -103,7 +103,7 @@ class OrientationCurve:
             raise InputError(
                 f"unknown orientation interpolation {family!r}; known: {', '.join(FAMILIES)}"
             )
-        check_ends(ends)
+        check_ends(ends, TANGENT_ENDS)
         t = np.array(time_s, dtype=float)
         q = qt.as_quats(quats)
         if t.ndim != 1 or t.size != q.shape[0]:

@@ -24,7 +24,7 @@ from motionpath.errors import InputError
 from motionpath.orientation import quaternion as qt
 from motionpath.orientation.interpolate import one_sided_segment
 from motionpath.splines.interval import check_in_interval
-from motionpath.splines.tangents import check_ends, kochanek_bartels_velocities
+from motionpath.splines.tangents import TANGENT_ENDS, check_ends, kochanek_bartels_velocities
 
 #: The families of this module.
 KEY_FAMILIES = ("hermite", "step")
@@ -50,7 +50,7 @@ class QuaternionKeyCurve:
     ):
         if family not in KEY_FAMILIES:
             raise InputError(f"unknown quaternion key family {family!r}")
-        check_ends(ends)
+        check_ends(ends, TANGENT_ENDS)
         t = np.array(time_s, dtype=float)
         v = np.array(values, dtype=float)
         if t.ndim != 1 or v.shape != (t.size, 4):

@@ -28,6 +28,7 @@ from motionpath.splines.bspline import bspline_curve
 from motionpath.splines.hermite import hermite_curve
 from motionpath.splines.nurbs import nurbs_curve
 from motionpath.splines.piecewise import PiecewiseCubic
+from motionpath.splines.rest_ends import with_rest_ends
 from motionpath.splines.tangents import (
     check_keys,
     kochanek_bartels_velocities,
@@ -181,6 +182,8 @@ FAMILIES = tuple(FAMILY_RULES)
 #: The approximating families: their keys are control points the curve need not pass through;
 #: they start and end on their first and last key (`ends` can only be "clamped") or loop.
 APPROXIMATING = ("bspline", "beta-spline", "nurbs", "rational")
+#: The families `ends: rest` applies to (a Hermite curve whose end segments can be replaced).
+REST_FAMILIES = ("natural", "hermite", "cardinal", "catmull-rom", "kochanek-bartels")
 #: The families whose curve is a `RationalCurve`, not a `PiecewiseCubic`.
 RATIONAL = ("nurbs", "rational")
 
@@ -226,8 +229,14 @@ def build_curve(
             f"{family} curves start and end on their first and last control point: "
             f"`ends` can only be 'clamped', got {ends!r}"
         )
+    if ends == "rest" and family not in REST_FAMILIES:
+        raise InputError(
+            f"`ends: rest` needs a cubic family with tangents ({', '.join(REST_FAMILIES)}), "
+            f"not {family}"
+        )
     options = FamilyOptions(
         tension, continuity, bias, velocity_in, velocity_out, closed, ends, beta1, beta2, knots,
         handles=handles, frames_per_s=frames_per_s, weights=weights, degree=degree,
     )  # fmt: skip
-    return FAMILY_RULES[family].build(t, p, options)
+    curve = FAMILY_RULES[family].build(t, p, options)
+    return with_rest_ends(curve) if ends == "rest" and not closed else curve

@@ -25,8 +25,11 @@ import numpy as np
 
 from motionpath.errors import InputError
 
-#: The end rules of open curves (see above).
-ENDS = ("natural", "clamped")
+#: The end rules of open curves (see above; `rest`: zero velocity and acceleration, by
+#: `motionpath.splines.rest_ends` on a clamped curve).
+ENDS = ("natural", "clamped", "rest")
+#: The end rules of the tangent rules themselves (rotation curves have no `rest`).
+TANGENT_ENDS = ("natural", "clamped")
 
 
 def check_keys(
@@ -54,10 +57,10 @@ def check_keys(
     return t, p
 
 
-def check_ends(ends: str) -> None:
-    """Raise `InputError` unless `ends` is one of `ENDS`."""
-    if ends not in ENDS:
-        raise InputError(f"`ends` must be one of {ENDS}, got {ends!r}")
+def check_ends(ends: str, allowed: tuple[str, ...] = ENDS) -> None:
+    """Raise `InputError` unless `ends` is one of `allowed` (default `ENDS`)."""
+    if ends not in allowed:
+        raise InputError(f"`ends` must be one of {', '.join(allowed)}, got {ends!r}")
 
 
 def _neighbours(time_s: np.ndarray, values: np.ndarray, closed: bool):
@@ -112,7 +115,7 @@ def _open_ends(t: np.ndarray, p: np.ndarray, v_out: np.ndarray, v_in: np.ndarray
     """Fill v_out[0] and v_in[-1] in place by the end rule."""
     check_ends(ends)
     n = t.size - 1
-    if ends == "clamped":
+    if ends in ("clamped", "rest"):
         v_out[0] = 0.0
         v_in[n] = 0.0
         return
@@ -150,7 +153,7 @@ def natural_velocities(
     diag[1:-1] = 2.0 * (h[:-1] + h[1:])
     sup[1:-1] = h[:-1]
     rhs[1:-1] = 3.0 * (h[1:, None] * slope[:-1] + h[:-1, None] * slope[1:])
-    if ends == "natural":
+    if ends == "natural":  # (rest: clamped, then the end pieces of `rest_ends`)
         diag[0], sup[0], rhs[0] = 2.0, 1.0, 3.0 * slope[0]
         sub[-1], diag[-1], rhs[-1] = 1.0, 2.0, 3.0 * slope[-1]
     else:
