@@ -271,21 +271,28 @@ def test_convex_hull_matches_scipy():
         convex_hull(np.zeros((3, 3)))
 
 
-def _write_log(file: FsPath) -> tuple[np.ndarray, np.ndarray]:
+def _write_log(file: FsPath, errors: bool = True, meta=None) -> tuple[np.ndarray, np.ndarray]:
     """A real log written by the streamer's writer: an approach (sample -1), then 40 samples,
-    each measured 3 ms later while still executing it."""
-    from motionpath.devices.log import StreamLog
+    each measured 3 ms later, with the following error the streamer logs (measured minus the
+    goal commanded one cycle before the read) unless `errors` is False (an older log)."""
+    from motionpath.devices.log import StreamLog, following_error
 
     t = 0.5 + np.arange(40) / 100.0
     cmd = np.column_stack([np.sin(t * 5) * 10, t * 3])
     meas = cmd * 0.9
-    log = StreamLog(file, ("pan", "tilt"), ("deg", "deg"), 100.0, device="sim:dynamixel")
+    log = StreamLog(file, ("pan", "tilt"), ("deg", "deg"), 100.0, device="sim:dynamixel",
+                    meta=meta or {"following_limit": "0.5,"})  # fmt: skip
     log.command(0.0, -1, np.zeros(2))
     log.measure(0.2, -1, np.array([0.5, -0.25]))
     log.event("approach done")
+    before = np.zeros(2)
     for k in range(t.size):
         log.command(t[k], k, cmd[k])
         log.measure(t[k] + 0.003, k, meas[k])
+        if errors:
+            log.following(t[k] + 0.003, k, following_error(meas[k], before))
+        before = cmd[k]
+    log.event("t=0.81 stall: the process did not run")
     log.close("completed")
     return cmd, meas
 
@@ -297,9 +304,14 @@ def test_stream_log_following_error_and_figure(tmp_path):
     file = tmp_path / "stream.csv"
     cmd, meas = _write_log(file)
     log = read_log(file)
-    error = following_error(log)
-    np.testing.assert_allclose(error[0], [0.5, -0.25])  # the approach: by time, vs the start
-    np.testing.assert_allclose(error[1:], meas - cmd, atol=1e-8)
+    err_t, error = following_error(log)
+    # the streamer's own figures: each read against the goal commanded one cycle before it
+    np.testing.assert_allclose(error[0], meas[0])
+    np.testing.assert_allclose(error[1:], meas[1:] - cmd[:-1], atol=1e-8)
+    np.testing.assert_allclose(err_t, log.measured[0][1:])
+    np.testing.assert_array_equal(log.following_limits[0], 0.5)
+    assert np.isnan(log.following_limits[1])
+    np.testing.assert_allclose(log.event_times_s, [0.2, log.measured[0][-1]])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         fig = log_figure(log)
@@ -311,20 +323,43 @@ def test_stream_log_following_error_and_figure(tmp_path):
     np.testing.assert_array_equal(err.get_ydata(), error[:, 0])
     (c,) = _by_gid(fig, "cmd:pan")
     np.testing.assert_array_equal(c.get_xdata(), log.commanded[0])
+    # the trip threshold of pan is drawn (on scale), tilt has none; the approach is shaded
+    assert _by_gid(fig, "trip:pan") and not _by_gid(fig, "trip:tilt")
+    assert _by_gid(fig, "approach")
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert "stall: the process did not run " in texts  # its time is where its line is
+    titles = [ax.get_title("left") for ax in fig.axes]
+    assert any("trips at ±0.5 deg" in t for t in titles)
     with pytest.raises(InputError, match="not in the log"):
         log_figure(log, ["zoom"])
 
 
-def test_following_error_matches_by_sample_index_not_time():
-    from motionpath.plotting.streamlog import commanded_at
+def test_an_older_log_gets_the_same_following_error_rule(tmp_path):
+    from motionpath.devices.log import read_log
+    from motionpath.plotting.streamlog import following_error
 
-    cmd_t = np.array([0.0, 1.0, 2.0])
-    cmd = np.array([[10.0], [20.0], [30.0]])
-    # measured at 2.5 s but still executing sample 1; one before any command; one by time
-    got = commanded_at(
-        cmd_t, np.array([0, 1, 2]), cmd, np.array([2.5, -1.0, 1.5]), np.array([1, -1, -1])
+    file = tmp_path / "old.csv"
+    cmd, meas = _write_log(file, errors=False)
+    _, error = following_error(read_log(file))
+    np.testing.assert_allclose(error[2:], meas[1:] - cmd[:-1], atol=1e-8)
+
+
+def test_a_device_without_feedback_gets_no_error_panels_and_a_fault_title_wraps(tmp_path):
+    from motionpath.devices.log import StreamLog, read_log
+
+    file = tmp_path / "freed.csv"
+    log = StreamLog(file, ("pan",), ("deg",), 50.0, device="freed")
+    for k in range(20):
+        log.command(k / 50, k, np.array([k * 0.1]))
+    fault = "fault: " + "a long reason why the device stopped " * 6
+    log.close(fault)
+    fig = log_figure(read_log(file))
+    _render(fig)
+    assert len(fig.axes) == 1 and not _by_gid(fig, "error:pan")
+    title = fig.get_suptitle()
+    assert "\n" in title and title.replace("\n", " ").split() == (
+        f"Stream log — freed — {fault}".split()
     )
-    assert got[0, 0] == 20.0 and np.isnan(got[1, 0]) and got[2, 0] == 20.0
 
 
 @pytest.fixture

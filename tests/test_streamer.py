@@ -480,6 +480,33 @@ def test_following_error_trips_the_stream() -> None:
     assert 0 < len(device.sent) < plan.time_s.size
 
 
+def test_one_following_error_in_the_log_the_summary_and_the_trip(tmp_path) -> None:
+    """The log's `err` rows are measured minus the goal commanded one cycle before each read,
+    and the summary's per-channel maxima are theirs, each in its channel's unit."""
+    _, config, plan = make()  # the loopback is where it was sent: the error is one cycle's move
+    device = LoopbackDevice(config)
+    log = StreamLog(tmp_path / "l.csv", plan.channels, plan.units, plan.rate_hz, "loop")
+    result = Streamer(device, config, plan, clock=ManualClock(), log=log).run()
+    data = read_log(tmp_path / "l.csv")
+    err_t, _, err = data.errors
+    assert len(err_t) > 100
+    # each err row follows its meas row; the goal one cycle before is the command two rows up
+    rows = np.flatnonzero(data.kind == "err")
+    assert np.all(data.kind[rows - 1] == "meas") and np.all(data.kind[rows - 2] == "cmd")
+    before = rows - 3
+    while np.any(data.kind[before] != "cmd"):  # past any other meas/err rows
+        before = np.where(data.kind[before] != "cmd", before - 1, before)
+    # (the first read is against where the approach left the machine, the path's start)
+    np.testing.assert_allclose(err[0], data.values[rows[0] - 1] - plan.positions[0], atol=1e-8)
+    np.testing.assert_allclose(
+        err[1:], data.values[rows[1:] - 1] - data.values[before[1:]], atol=1e-8
+    )
+    top = result.stats.following_max
+    assert top["pan"] == pytest.approx(np.abs(err[:, 0]).max(), rel=1e-8) and top["pan"] > 0
+    text = result.stats.following_text({"pan": "deg", "tilt": "deg"})
+    assert text.startswith(f"max following error pan {top['pan']:.4g} deg, tilt ")
+
+
 def test_log_holds_every_command_and_measurement(tmp_path) -> None:
     _, config, plan = make(start={"pan": 5.0})
     config = dataclasses.replace(config, feedback_every=3)

@@ -85,7 +85,8 @@ class StatusLine:
         pct = 100.0 * status.done / max(status.total, 1)
         text = (
             f"{status.phase:<8} {pct:5.1f}%  {status.rate_hz:7.1f} Hz  jitter "
-            f"{status.jitter_ms:6.3f} ms  following {status.following_error:7.3f}  "
+            f"{status.jitter_ms:6.3f} ms  following {status.following_error:7.3f} "
+            f"{status.following_unit:<4} "
             f"missed {status.missed}"
         )
         self.width = max(self.width, len(text))
@@ -152,7 +153,9 @@ def run(args: argparse.Namespace) -> int:
         f"{s['period_error_p99_ms']:.3f} ms, send latency p99 {s['latency_p99_ms']:.3f} ms, "
         f"{s['reads']} position reads"
         + (f" ({s['reads_left_out']} left out: a reply was due)" if s["reads_left_out"] else "")
-        + f", max following error {s['max_following_error']:.4g}, "
+        + ", "
+        + result.stats.following_text(dict(zip(plan.channels, plan.units, strict=True)))
+        + ", "
         + plural(s["comm_errors"], "comm error")
         + log_note,
         file=sys.stderr,

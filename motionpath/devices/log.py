@@ -15,9 +15,13 @@ Format (CSV, documented in docs/devices.md)::
     0.400400,meas,0,0.02,-0.01
     # end: completed
 
-`time_s` counts from the start of the stream; `kind` is `cmd` (commanded) or `meas` (measured);
+`time_s` counts from the start of the stream; `kind` is `cmd` (commanded), `meas` (measured) or
+`err` (the following error of the measurement just before it);
 `sample` is the path sample index (-1 for the approach move and the stopping trajectory, which are
-not part of the path; for `meas`, the last path sample commanded). Lines starting with `#` may
+not part of the path; for `meas` and `err`, the last path sample commanded). The following error
+has one definition, the streamer's (`following_error`): measured minus the goal commanded one cycle
+before the read (the device has had a period to reach it), signed, in the channels' units; it is
+what the trip compares with the `# following_limit:` line's thresholds. Lines starting with `#` may
 appear anywhere: `# key: value` metadata before the header, `# event: ...` as it happens, and a
 last `# end: completed | interrupted | fault: <message>`; a log without `# end:` was cut short.
 """
@@ -36,7 +40,14 @@ from motionpath.errors import InputError
 from motionpath.model.text import plural
 
 FORMAT_LINE = "# motionpath stream log v1"
-KINDS = ("cmd", "meas")
+KINDS = ("cmd", "meas", "err")
+
+
+def following_error(measured: np.ndarray, commanded_before: np.ndarray) -> np.ndarray:
+    """The following error (C,) of one read: measured minus the goal commanded one cycle before
+    the read, in the channels' units. The one definition: the trip, the summary, the log's `err`
+    rows and `plot --log` all use it."""
+    return np.asarray(measured, dtype=float) - np.asarray(commanded_before, dtype=float)
 
 
 class StreamLog:
@@ -96,6 +107,10 @@ class StreamLog:
     def measure(self, time_s: float, sample: int, values: np.ndarray) -> None:
         self._row("meas", time_s, sample, values)
 
+    def following(self, time_s: float, sample: int, values: np.ndarray) -> None:
+        """The following error of the measurement just logged (see `following_error`)."""
+        self._row("err", time_s, sample, values)
+
     def event(self, text: str) -> None:
         self._write(f"# event: {_one_line(text)}\n")
 
@@ -127,6 +142,8 @@ class LogData:
     values: np.ndarray
     events: list[str] = field(default_factory=list)
     end: str | None = None
+    #: when each event was written: the time of the data row before it (0 before any)
+    event_times_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def complete(self) -> bool:
@@ -134,7 +151,7 @@ class LogData:
         return self.end is not None
 
     def of_kind(self, kind: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(time_s, sample, values) of the rows of one kind ("cmd" or "meas")."""
+        """(time_s, sample, values) of the rows of one kind ("cmd", "meas" or "err")."""
         m = self.kind == kind
         return self.time_s[m], self.sample[m], self.values[m]
 
@@ -146,11 +163,29 @@ class LogData:
     def measured(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.of_kind("meas")
 
+    @property
+    def errors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The following errors the streamer computed (`err` rows; none in older logs)."""
+        return self.of_kind("err")
+
+    @property
+    def following_limits(self) -> np.ndarray:
+        """The trip threshold per channel (C,), NaN where none or not recorded."""
+        cells = self.meta.get("following_limit", "").split(",")
+        out = np.full(len(self.channels), np.nan)
+        for i, c in enumerate(cells[: len(self.channels)]):
+            try:
+                out[i] = float(c)
+            except ValueError:
+                pass
+        return out
+
 
 def read_log(path: str | FsPath) -> LogData:
     """Read a stream log written by `StreamLog` (also a cut-short one)."""
     meta: dict[str, str] = {}
     events: list[str] = []
+    event_times: list[float] = []
     end: str | None = None
     header: list[str] | None = None
     times: list[float] = []
@@ -170,6 +205,7 @@ def read_log(path: str | FsPath) -> LogData:
                 value = value.strip()
                 if key == "event":
                     events.append(value)
+                    event_times.append(times[-1] if times else 0.0)
                 elif key == "end":
                     end = value
                 elif header is None:
@@ -195,7 +231,7 @@ def read_log(path: str | FsPath) -> LogData:
             except ValueError as exc:
                 raise InputError(f"{path}:{lineno}: {exc}") from None
             if cells[1] not in KINDS:
-                raise InputError(f"{path}:{lineno}: kind {cells[1]!r} is not cmd or meas")
+                raise InputError(f"{path}:{lineno}: kind {cells[1]!r} is not cmd, meas or err")
             kinds.append(cells[1])
     if header is None:
         raise InputError(f"{path}: no header line (time_s,kind,sample,...)")
@@ -211,4 +247,5 @@ def read_log(path: str | FsPath) -> LogData:
         values=np.array(rows, dtype=float).reshape(len(rows), len(channels)),
         events=events,
         end=end,
+        event_times_s=np.array(event_times, dtype=float),
     )

@@ -222,6 +222,10 @@ def stream_path(
             clock = ManualClock()
         rate = plan.fps if frames else plan.rate_hz
         meta = dict(log_meta or {})
+        meta["following_limit"] = ",".join(
+            "" if used.following_limit(i) is None else f"{used.following_limit(i):g}"
+            for i in range(len(used.axes))
+        )
         if frames:
             meta.update(mode="frames", fps=f"{rate:g}", from_frame=str(from_frame))
         log = (

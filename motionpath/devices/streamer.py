@@ -35,7 +35,7 @@ from motionpath.checks.preflight import Preflight, preflight
 from motionpath.curves.build import PathCurves
 from motionpath.devices.base import Device, TransientDeviceError
 from motionpath.devices.lifecycle import DeviceRun, PlanRunner
-from motionpath.devices.log import StreamLog
+from motionpath.devices.log import StreamLog, following_error
 from motionpath.devices.pacing import Clock, MonotonicClock, Pacer
 from motionpath.devices.rejoin import plan_rejoin
 from motionpath.devices.safety import check_position, plan_move, plan_stop
@@ -117,8 +117,9 @@ class StreamStatus:
     total: int
     rate_hz: float
     jitter_ms: float
-    following_error: float
+    following_error: float  # of the last read, the channel furthest from its goal
     missed: int
+    following_unit: str = ""  # that channel's unit
 
 
 @dataclass
@@ -143,9 +144,29 @@ class StreamStats:
     read_s: list[float] = field(default_factory=list)  # duration of each feedback read
     send_time_s: list[float] = field(default_factory=list)
     planned_s: list[float] = field(default_factory=list)
-    max_following_error: float = 0.0
+    max_following_error: float = 0.0  # over all channels (see `following_max` for units)
+    #: per channel the largest |following error| (`motionpath.devices.log.following_error`)
+    following_max: dict[str, float] = field(default_factory=dict)
     rejoins: int = 0  # stalls after which the path was held and ramped back into
     rejoin_behind_s: float = 0.0  # how much later the path ran for the ramps (besides stalls)
+
+    def following_text(self, units: dict[str, str]) -> str:
+        """`max following error pan 0.268 deg, tilt 0.11 deg` (each channel in its unit), or
+        that none was measured."""
+        if not self.following_max:
+            return "no following error measured"
+        parts = [
+            f"{name} {value:.4g} {units.get(name, '')}".rstrip()
+            for name, value in self.following_max.items()
+        ]
+        return "max following error " + ", ".join(parts)
+
+    def note_following(self, err: np.ndarray, channels: list[str]) -> None:
+        """Keep the largest |following error| (C,) per channel and overall."""
+        for name, e in zip(channels, err, strict=True):
+            self.following_max[name] = max(self.following_max.get(name, 0.0), float(e))
+        if err.size:
+            self.max_following_error = max(self.max_following_error, float(err.max()))
 
     @property
     def missed_deadlines(self) -> int:
@@ -195,6 +216,7 @@ class StreamStats:
             "read_p99_ms": 1e3 * pct(read, 99),
             "read_max_ms": 1e3 * float(read.max()) if read.size else 0.0,
             "max_following_error": self.max_following_error,
+            "max_following_error_by_channel": dict(self.following_max),
             "rejoins": self.rejoins,
             "rejoin_behind_ms": 1e3 * self.rejoin_behind_s,
         }
@@ -258,6 +280,7 @@ class Streamer(PlanRunner):
         self._cycle = 0
         self._phase = "open"
         self._last_follow = 0.0
+        self._follow_unit = ""
         self._prev: tuple[float, np.ndarray] | None = None  # (planned time, sample) one back
         self._last: tuple[float, np.ndarray] | None = None
         self._path_sent = 0
@@ -644,9 +667,13 @@ class Streamer(PlanRunner):
         self._log_meas(meas, sample_index)
         if previous is None:
             return
-        err = np.abs(meas - previous[1])
+        signed = following_error(meas, previous[1])
+        if self.log is not None:
+            self.log.following(self.clock.now() - self._t_start, sample_index, signed)
+        err = np.abs(signed)
         self._last_follow = float(err.max()) if err.size else 0.0
-        self.stats.max_following_error = max(self.stats.max_following_error, self._last_follow)
+        self._follow_unit = self.limits[int(np.argmax(err))].unit if err.size else ""
+        self.stats.note_following(err, [lim.channel for lim in self.limits])
         over = np.flatnonzero(err > self._following)
         if over.size:
             c = int(over[0])
@@ -709,6 +736,7 @@ class Streamer(PlanRunner):
                 jitter_ms,
                 self._last_follow,
                 self.stats.missed_deadlines,
+                self._follow_unit,
             )
         )
 

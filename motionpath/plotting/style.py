@@ -49,6 +49,9 @@ STYLE = {
     "axes.spines.right": False,
     "axes.edgecolor": "#555555",
     "axes.axisbelow": True,
+    # plain numbers (no "1e3" offsets or scientific notation) unless they do not fit
+    "axes.formatter.useoffset": False,
+    "axes.formatter.limits": (-5, 6),
     "svg.fonttype": "none",
     "pdf.fonttype": 42,
 }
