@@ -131,6 +131,48 @@ def test_check_and_sample_fastest(tmp_path):
     assert np.abs(data["x.acc"]).max() <= 1500 * (1 + 1e-9)
 
 
+def test_check_fastest_says_what_the_laws_steps_are_in_one_line_per_channel(tmp_path):
+    f = write(tmp_path)
+    text = run("check", f, "--fastest").stdout
+    doc = json.loads(run("check", f, "--fastest", "--json").stdout)
+    law = [j for j in doc["stream_jumps"] if j["cause"] == "law"]
+    assert law and "not listed" not in text
+    for ch in {j["channel"] for j in law}:
+        mine = [j for j in law if j["channel"] == ch]
+        worst = max(mine, key=lambda j: abs(j["size"]))
+        (line,) = [x for x in text.splitlines() if x.strip().startswith(f"{ch} ") and "law" in x]
+        assert f"acceleration steps {len(mine)} times where the fastest law's acceleration" in line
+        assert f"the largest {worst['size']:+.6g}" in line and "give jerk limits" in line
+
+
+LINE = """\
+channels:
+  x: {unit: mm, limits: {velocity: 200, acceleration: 100}}
+  y: {unit: mm, limits: {velocity: 200, acceleration: 100}}
+groups: {position: [x, y]}
+timing: {mode: arclength, speed: 50%s}
+keyframes:
+  - {t: 0, x: 0, y: 0}
+  - {t: 2, x: 100, y: 20}
+  - {t: 4, x: 200, y: 40}
+"""
+
+
+def test_a_missing_ease_is_named_as_the_cause_with_the_ease_that_fixes_it(tmp_path):
+    f = tmp_path / "line.yaml"
+    f.write_text(LINE % ", ease: {in: 1}")
+    out = run("check", f)
+    assert out.returncode == 1
+    assert "comes to rest at full speed (50 mm/s) with no ease: a step of velocity" in out.stderr
+    assert "add `ease: {out: 1}` (s)" in out.stderr and "fastest feasible" not in out.stderr
+    f.write_text(LINE % "")
+    err = run("check", f).stderr
+    assert "starts from rest and comes to rest at full speed" in err
+    assert "add `ease: {in: 1, out: 1}` (s)" in err
+    f.write_text(LINE % ", ease: {in: 1, out: 1}")  # what it said
+    assert run("check", f).returncode == 0
+
+
 def test_step_without_arclength_is_refused(tmp_path):
     f = write(tmp_path)
     out = run("sample", f, "--step", "3")

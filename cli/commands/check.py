@@ -176,24 +176,56 @@ def _with_timing(text: str, timed, jumps, path) -> str:
         f"time law: {timed.mode}, {lo:g} to {hi:g} s ({hi - lo:.6g} s); limits below are "
         "physical values under it, on its samples",
         "",
-        "C2 on the stream (velocity/acceleration jumps in time under the time law)",
+        "C2 on the stream (steps of velocity or acceleration in time under the time law)",
     ]
     if not jumps:
         head.append("  none: velocity and acceleration are continuous in time")
-    shown = sorted(jumps, key=lambda j: -abs(j.size))[:MAX_LISTED_JUMPS]
-    for j in sorted(shown, key=lambda j: j.time_s):
-        head.append(
-            f"  t={j.time_s:9.4f} s (key time {j.keyframe_time_s:.4g} s)  {j.channel:<{width}}  "
-            f"{j.kind} jump {j.size:+.6g} {with_suffix(j.unit, j.kind)} at a {j.cause}; {j.remedy}"
-        )
-    if len(jumps) > len(shown):
-        head.append(
-            f"  ... {plural(len(jumps) - len(shown), 'smaller jump')} not listed (see --json)"
-        )
+    head += _jump_lines(jumps, path, width)
     head.append("")
     marker = "limits (worst case of each)"
     i = text.index(marker)
     return text[:i] + "\n".join(head) + "\n" + text[i:]
+
+
+#: What switches where a jump is not at a knot of the path, by `StreamJump.cause`.
+SWITCHES = {
+    "law": "the fastest law's acceleration changes (piecewise constant without jerk limits)",
+    "ease": "an ease's acceleration starts or stops",
+}
+
+
+def _jump_lines(jumps, path, width: int) -> list[str]:
+    """The stream's steps in words: those at knots of the path one by one (the largest
+    MAX_LISTED_JUMPS), those of the time law counted per channel with the largest and how it
+    compares with the limit."""
+    out = []
+    at_knots = [j for j in jumps if j.cause == "knot"]
+    shown = sorted(at_knots, key=lambda j: -abs(j.size))[:MAX_LISTED_JUMPS]
+    for j in sorted(shown, key=lambda j: j.time_s):
+        out.append(
+            f"  t={j.time_s:9.4f} s (key time {j.keyframe_time_s:.4g} s)  {j.channel:<{width}}  "
+            f"{j.kind} step {j.size:+.6g} {with_suffix(j.unit, j.kind)} at a knot; {j.remedy}"
+        )
+    if len(at_knots) > len(shown):
+        out.append(
+            f"  ... {plural(len(at_knots) - len(shown), 'smaller step')} at knots (see --json)"
+        )
+    groups: dict[tuple[str, str, str], list] = {}
+    for j in jumps:
+        if j.cause != "knot":
+            groups.setdefault((j.cause, j.channel, j.kind), []).append(j)
+    for (cause, channel, kind), found in sorted(
+        groups.items(), key=lambda kv: (kv[0][0], path.index_of(kv[0][1]), kv[0][2])
+    ):
+        worst = max(found, key=lambda j: abs(j.size))
+        limit = getattr(path.channels[path.index_of(channel)].limits, kind)
+        share = f", {100 * abs(worst.size) / limit:.0f}% of its limit" if limit else ""
+        out.append(
+            f"  {channel:<{width}}  {kind} steps {len(found)} times where "
+            f"{SWITCHES.get(cause, cause)}: the largest {worst.size:+.6g} "
+            f"{with_suffix(worst.unit, kind)} at t={worst.time_s:.4f} s{share}; {worst.remedy}"
+        )
+    return out
 
 
 def render_text(file, path, rate, knots, groups, limits, ok, oriented=None, rot_knots=()) -> str:

@@ -106,6 +106,7 @@ def arclength_curve(path: Path, curves: PathCurves, law: TimeLaw, rate_hz: float
     bad = [r for r in dense_limit_reports(path, curve, rate_hz) if not r.ok]
     if not bad:
         return curve
+    _check_eases(path, curve, law, group, bad, rate_hz)
     # the requested speed is too fast: find the fastest one that keeps every limit
     requested = speed if speed is not None else _speed_of(curve)
     v_ok = _fastest_speed(lambda v: build(v, None), path, rate_hz, requested)
@@ -128,6 +129,39 @@ def arclength_curve(path: Path, curves: PathCurves, law: TimeLaw, rate_hz: float
         f"timing {asked} along group {group!r}: channel {worst.channel!r} {worst.kind} "
         f"{worst.value:+.6g} {with_suffix(worst.unit, worst.kind)} exceeds its limit "
         f"{worst.limit:g} {with_suffix(worst.unit, worst.kind)} at {where}; {fix}"
+    )
+
+
+def _check_eases(path: Path, curve: RetimedCurve, law: TimeLaw, group: str, bad, rate_hz: float):
+    """A worst acceleration (or jerk) at an end without an ease is no matter of speed: the move
+    leaves (or meets) rest at full speed, a velocity step. Raise naming that and the ease that
+    keeps the acceleration limits (the shape's peak acceleration is k speed / ease, k = 2 for an
+    s-curve, 1 for a trapezoid), else return."""
+    worst = max(bad, key=lambda r: r.ratio)
+    if worst.kind not in ("acceleration", "jerk"):
+        return
+    lo, hi = curve.interval
+    near = 2.0 / rate_hz
+    sides = (("in", lo, law.ease.in_s), ("out", hi, law.ease.out_s))
+    if not any(ease == 0 and abs(worst.time_s - at) <= near for _, at, ease in sides):
+        return
+    ends = [side for side, _, ease in sides if ease == 0]  # each un-eased end is a step
+    speed = _speed_of(curve)
+    members = [path.channels[path.index_of(n)] for n in path.groups[group]]
+    acc = [c.limits.acceleration for c in members if c.limits.acceleration]
+    k = 2.0 if law.ease.shape == "s-curve" else 1.0
+    ease_s = float(f"{k * speed / min(acc):.2g}") if acc else 0.5
+    unit = members[0].unit
+    what = {"in": "starts from rest", "out": "comes to rest"}
+    said = " and ".join(what[e] for e in ends)
+    fix = ", ".join(f"{e}: {ease_s:g}" for e in ends)
+    raise LimitExceededError(
+        f"timing along group {group!r} {said} at full speed ({speed:.6g} {unit}/s) with no "
+        f"ease: a step of velocity, which no speed keeps within the acceleration limits "
+        f"(channel {worst.channel!r} {worst.kind} {worst.value:+.6g} "
+        f"{with_suffix(worst.unit, worst.kind)} at {describe_time(curve, worst.time_s)}); "
+        f"add `ease: {{{fix}}}` (s), long enough for the {law.ease.shape} ease to keep the "
+        "acceleration limits at this speed"
     )
 
 
