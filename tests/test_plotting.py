@@ -51,6 +51,7 @@ def profile(path, curve, rate_hz, channels=None, **kw):
     if isinstance(curve, PathCurves):
         report = preflight(path, rate_hz=rate_hz, curves=curve)
         knots, limits = report.knots, report.limits
+        kw.setdefault("ends", report.ends)
     else:
         knots, limits = [], check_limits(path, curve, rate_hz)
     return profile_figure(path, curve, rate_hz, channels, knots=knots, limits=limits, **kw)
@@ -151,8 +152,60 @@ def test_violations_are_highlighted():
     assert _by_gid(fig, "limit:y:velocity")
     assert not _by_gid(fig, "limit:z:velocity")
     texts = [t.get_text() for t in fig.findobj(lambda a: hasattr(a, "get_text"))]
-    assert any("peak" in t and "> limit ±40" in t for t in texts)
+    # named above the panel, off the traces: value, unit, time, limit
+    assert any(" mm/s at " in t and "> limit ±40" in t for t in texts)
+    titles = [ax.get_title("right") for ax in fig.axes]
+    assert any("> limit ±40" in t for t in titles)
     assert any("C1" in t for t in texts)  # the tension key makes no C1 knot, KB ones do
+
+
+def test_end_steps_are_flagged_and_rest_ends_have_none():
+    text = (
+        "interpolation: {type: natural, ends: clamped}\n"
+        "channels: {x: {unit: mm, limits: {acceleration: 500}}}\n"
+        "keyframes:\n  - {t: 0, x: 0}\n  - {t: 1, x: 50}\n  - {t: 2, x: 20}\n"
+    )
+    clamped = parse_path(text)
+    fig = profile(clamped, build_curves(clamped), 100.0)
+    bars = _by_gid(fig, "end-step:x:acceleration")
+    assert len(bars) == 2  # the start and the end
+    x = build_curves(clamped).channels[0]
+    start = [b for b in bars if b.get_xdata()[0] == 0.0][0]
+    assert start.get_ydata()[1] == pytest.approx(x(0.0, 2)[0, 0])  # from zero to the step
+    assert not _by_gid(fig, "end-step:x:velocity")  # clamped: it starts at rest
+    rest = parse_path(text.replace("ends: clamped", "ends: rest"))
+    fig = profile(rest, build_curves(rest), 100.0)
+    assert not _by_gid(fig, "end-step:x:acceleration")
+
+
+def test_the_orientation_view_gives_each_angle_its_scale_and_marks_c1_keys():
+    from motionpath.checks.preflight import preflight as run_preflight
+    from motionpath.io.pathfile import load_path
+    from motionpath.plotting.orientation import orientation_figure
+    from tests.helpers import CONFIGS
+
+    path = load_path(CONFIGS / "head-rotation.yaml")
+    report = run_preflight(path)
+    fig = orientation_figure(path, report.oriented, 50.0, limits=report.limits,
+                             rotation_knots=report.rotation_knots)  # fmt: skip
+    _render(fig)
+    axes_of = {n: _by_gid(fig, f"head.{n}:output")[0].axes for n in ("pan", "tilt", "roll")}
+    assert len({id(a) for a in axes_of.values()}) == 3  # pan 350-460 deg apart from tilt
+    assert all(ax.get_visible() for ax in fig.axes)  # no blank panel
+    assert _by_gid(fig, "head:angular_speed") and _by_gid(fig, "head:angular_acceleration")
+    assert _by_gid(fig, "limit:head:angular_velocity")  # the profile view's band
+    c1 = [k for k in report.rotation_knots if k.cls == "C1"]
+    assert c1 and len(_by_gid(fig, "knot:head:C1")) >= len(c1)
+    assert not [ax for ax in fig.axes if ax.get_legend() is not None]  # none over a curve
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "ωx (world)" in labels and "|.|" not in " ".join(labels)
+
+
+def test_the_speed_colours_start_at_zero():
+    from motionpath.plotting.pathview import _speed_norm
+
+    norm = _speed_norm(np.array([40.0, 55.0, 60.0]))
+    assert (norm.vmin, norm.vmax) == (0.0, 60.0)
 
 
 def test_channels_select_and_order():

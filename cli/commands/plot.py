@@ -159,13 +159,14 @@ def _path_figure(args: argparse.Namespace, busy=None):
         channels = _split(args.channels) if args.channels else None
         knots = report.knots if not report.retimed else []
         fig = profile_figure(path, curve, rate, channels, knots=knots, limits=report.limits,
-                             keyframe_time_s=key_t)  # fmt: skip
+                             keyframe_time_s=key_t, ends=report.ends)  # fmt: skip
         return fig, f"{stem}-profile"
     if view == "orientation":
         from motionpath.plotting.orientation import orientation_figure
 
         fig = orientation_figure(path, report.oriented, rate, limits=report.limits,
-                                 keyframe_time_s=key_t)  # fmt: skip
+                                 keyframe_time_s=key_t,
+                                 rotation_knots=report.rotation_knots)  # fmt: skip
         return fig, f"{stem}-orientation"
     if args.channels:
         raise InputError("--channels belongs to --view profile; use --group a,b for a path view")

@@ -255,11 +255,9 @@ def _draw_hulls(ax: Axes, hulls: tuple[np.ndarray, list[np.ndarray]], pair) -> N
 
 
 def _speed_norm(speed: np.ndarray) -> Normalize:
-    """The colour range: the speeds' own range (a constant speed: from 0)."""
-    lo, hi = float(speed.min()), float(speed.max())
-    if hi - lo <= 1e-6 * max(hi, 1e-12):
-        lo = 0.0
-    return Normalize(lo, max(hi, 1e-12))
+    """The colour range: from zero (so a colour reads as the same speed in every figure, and
+    a slow part never looks like a stop) to the highest speed."""
+    return Normalize(0.0, max(float(speed.max()), 1e-12))
 
 
 def _between_keys(time_s: np.ndarray, ctrl_t: np.ndarray) -> int:

@@ -27,7 +27,7 @@ from motionpath.plotting.style import (
     new_figure,
     unit_of,
 )
-from motionpath.sampling.samples import Samples, TimeCurve, sample
+from motionpath.sampling.samples import TimeCurve, sample
 
 #: A limit is drawn to scale only if its range is at most this many times the data's range;
 #: otherwise the axis follows the data and the limit is named in the panel's corner.
@@ -81,14 +81,17 @@ def profile_figure(
     limits: Sequence[LimitReport],
     keyframe_time_s: np.ndarray | None = None,
     title: str | None = None,
+    ends: Sequence = (),
 ) -> Figure:
     """One row per channel, columns position / velocity / acceleration / jerk against time.
 
     `curve` is any time curve over the path (keyframe timing or a time law); `knots` (times in
     that curve's time) and `limits` are the pre-flight's (`motionpath.checks.preflight`), so the
     figure shows the verdict `check` gives; `keyframe_time_s` (K,) defaults to the file's.
-    Lines carry gids `"<channel>:<kind>"`, limit bands `"limit:<channel>:<kind>"`,
-    violations `"violation:<channel>:<kind>"`, knots `"knot:<channel>:<class>"`.
+    `ends` are the pre-flight's steps from rest at the path's ends (`Preflight.ends`), flagged on
+    the panel of what steps. Lines carry gids `"<channel>:<kind>"`, limit bands
+    `"limit:<channel>:<kind>"`, violations `"violation:<channel>:<kind>"`, knots
+    `"knot:<channel>:<class>"`, end steps `"end-step:<channel>:<kind>"`.
     """
     index = select_channels(path, channels)
     samples = sample(curve, path.channel_names, rate_hz, derivatives=3)
@@ -136,11 +139,13 @@ def profile_figure(
                 ax = axes[row, nu]
                 kind = KIND_NAMES[nu]
                 report = _report(limits, ch.name, kind)
-                _draw_limit(ax, samples, i, nu, ch.limits.by_kind()[kind], report, ch.unit, present)
+                draw_limit(ax, samples.time_s, samples.values[nu][:, i], ch.name, nu,
+                           ch.limits.by_kind()[kind], report, ch.unit, present)  # fmt: skip
                 ax.set_ylabel(f"{ch.name} [{unit_of(ch.unit, nu)}]")
             _draw_knots(axes[row], [k for k in knots if k.channel == ch.name], present)
+            _draw_end_steps(axes[row], [e for e in ends if e.channel == ch.name], present)
         for nu in range(4):
-            axes[0, nu].set_title(KIND_NAMES[nu])
+            axes[0, nu].set_title(KIND_NAMES[nu], loc="left")  # the right is the limit's
             axes[-1, nu].set_xlabel("time [s]")
             _label_keyframes(axes[0, nu], key_t, keyframe_names(path))
         fig.suptitle(title or f"{path.name} — motion profile ({rate_hz:g} Hz samples)")
@@ -173,56 +178,67 @@ def _label_keyframes(ax: Axes, key_t: np.ndarray, names: list[str]) -> None:
     top.spines["top"].set_visible(False)
 
 
-def _draw_limit(
+def draw_limit(
     ax: Axes,
-    samples: Samples,
-    i: int,
+    time_s: np.ndarray,
+    values: np.ndarray,
+    name: str,
     nu: int,
     limit,
     report: LimitReport | None,
     unit: str,
     present: set[str],
+    kind: str | None = None,
+    magnitude: bool = False,
 ) -> None:
-    """The allowed band, the parts of the curve outside it, and the axis range."""
-    values = samples.values[nu][:, i]
+    """The allowed band of a limit (a range for nu = 0, else +-limit) on `values` (N,) at
+    time_s (N,), the parts of the curve outside it, the axis range, and the limit (or the
+    violation) named in the panel's right-hand title, off the traces. `kind` names the limit
+    in gids (default the derivative's name); `unit` is the unit of `values`' position;
+    `magnitude`: the values are magnitudes (>= 0), the band is [0, limit]."""
     d_lo, d_hi = float(np.min(values)), float(np.max(values))
     if limit is None:
         _set_ylim(ax, d_lo, d_hi)
         return
-    kind = KIND_NAMES[nu]
+    kind = kind or KIND_NAMES[nu]
     lo, hi = (float(limit[0]), float(limit[1])) if nu == 0 else (-float(limit), float(limit))
+    lo = 0.0 if magnitude else lo
     present.add("limit")
     data_span = max(d_hi - d_lo, 1e-12 * max(abs(d_lo), abs(d_hi), 1.0))
     to_scale = (hi - lo) <= LIMIT_ZOOM * data_span or d_lo < lo or d_hi > hi
     view_lo, view_hi = (min(d_lo, lo), max(d_hi, hi)) if to_scale else (d_lo, d_hi)
     view_lo, view_hi = _set_ylim(ax, view_lo, view_hi)
-    ax.axhspan(lo, hi, color="#2ca02c", alpha=0.07, lw=0, gid=f"limit:{samples.channels[i]}:{kind}")
+    ax.axhspan(lo, hi, color="#2ca02c", alpha=0.07, lw=0, gid=f"limit:{name}:{kind}")
     for edge in (lo, hi):
         if view_lo <= edge <= view_hi:
             ax.axhline(edge, color="#4a8a4a", lw=0.9, ls="--", zorder=2)
     exceed = (values < lo) | (values > hi)
-    text = f"limit {_fmt_limit(limit, nu)} {unit_of(unit, nu)}"
+    shown = f"{float(limit):g}" if magnitude else _fmt_limit(limit, nu)
+    text = f"limit {shown} {unit_of(unit, nu)}"
     color = "#4a7a4a"
     if exceed.any():
         ax.fill_between(
-            samples.time_s,
+            time_s,
             values,
             np.clip(values, lo, hi),
             where=exceed,
             color=VIOLATION_COLOR,
             alpha=0.35,
             lw=0,
-            gid=f"violation:{samples.channels[i]}:{kind}",
+            gid=f"violation:{name}:{kind}",
             zorder=2,
         )
     if report is not None and not report.ok:
         present.add("violation")
         color = VIOLATION_COLOR
-        text = (
-            f"peak {report.value:.4g} {unit_of(unit, nu)} at {report.time_s:.2f} s"
-            f"\n> limit {_fmt_limit(limit, nu)}"
+        text = (  # two short lines: they share the title with the column's name
+            f"{report.step_kind} step {report.step:+.4g} {unit_of(unit, nu - 1)}\n"
+            f"at {report.time_s:.2f} s: unbounded"
+            if getattr(report, "step", 0.0)
+            else f"{report.value:+.4g} {unit_of(unit, nu)} at {report.time_s:.2f} s\n"
+            f"> limit {shown}"
         )
-        on_scale = view_lo <= report.value <= view_hi
+        on_scale = bool(view_lo <= report.value <= view_hi)
         ax.plot(
             [report.time_s],
             [report.value if on_scale else 0.96],
@@ -236,18 +252,7 @@ def _draw_limit(
         )
         for side in ("left", "bottom"):
             ax.spines[side].set_color(VIOLATION_COLOR)
-    ax.text(
-        0.99,
-        0.97,
-        text,
-        transform=ax.transAxes,
-        ha="right",
-        va="top",
-        fontsize=8,
-        color=color,
-        zorder=6,
-        bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.8},
-    )
+    ax.set_title(text, loc="right", fontsize=8, color=color, pad=3)
 
 
 def _fmt_limit(limit, nu: int) -> str:
@@ -262,8 +267,8 @@ def _set_ylim(ax: Axes, lo: float, hi: float) -> tuple[float, float]:
     if span <= 1e-12 * max(abs(lo), abs(hi), 1.0):
         pad = max(abs(lo) * 0.1, 1.0)
         lo, hi = lo - pad, hi + pad
-    else:
-        lo, hi = lo - 0.08 * span, hi + 0.28 * span
+    else:  # room at the top for the knots' class labels
+        lo, hi = lo - 0.08 * span, hi + 0.16 * span
     ax.set_ylim(lo, hi)
     return lo, hi
 
@@ -286,12 +291,13 @@ def _draw_knots(row: Sequence[Axes], knots: Sequence[KnotReport], present: set[s
                 gid=f"knot:{k.channel}:{k.cls}",
                 zorder=2,
             )
-        row[0].annotate(
+        row[0].annotate(  # at the top, in the room `_set_ylim` leaves above the data
             k.cls,
-            xy=(k.time_s, 0.0),
+            xy=(k.time_s, 1.0),
             xycoords=row[0].get_xaxis_transform(),
-            xytext=(2, 2),
+            xytext=(2, -2),
             textcoords="offset points",
+            va="top",
             fontsize=7.5,
             color=color,
             fontweight="bold",
@@ -299,15 +305,38 @@ def _draw_knots(row: Sequence[Axes], knots: Sequence[KnotReport], present: set[s
         )
 
 
+#: End steps are drawn in the colour of the knot class they amount to.
+END_STEP_CLASS = {"velocity": "C0", "acceleration": "C1"}
+
+
+def _draw_end_steps(row: Sequence[Axes], ends: Sequence, present: set[str]) -> None:
+    """At each end of the path where a channel leaves (or meets) rest with a step: a bar from
+    zero to the step on the panel of what steps, marked, so the step from rest shows."""
+    for e in ends:
+        nu = KIND_NAMES.index(e.kind)
+        ax = row[nu]
+        color = KNOT_COLORS[END_STEP_CLASS[e.kind]]
+        value = e.size if e.end == "start" else -e.size  # the value at the end itself
+        ax.plot([e.time_s, e.time_s], [0.0, value], color=color, lw=3.0, alpha=0.8,
+                solid_capstyle="butt", zorder=5, clip_on=False,
+                gid=f"end-step:{e.channel}:{e.kind}")  # fmt: skip
+        ax.plot([e.time_s], [value], marker="D", ms=5, color=color, zorder=5, clip_on=False)
+        present.add("end-step")
+
+
 def _legend_handles(present: set[str]) -> list:
     handles = [Line2D([], [], color=KEYFRAME_COLOR, lw=1, ls=":", label="keyframe")]
-    handles.append(
-        Line2D([], [], ls="none", marker="o", mfc="white", mec="#555555", label="key")
-    )
+    handles.append(Line2D([], [], ls="none", marker="o", mfc="white", mec="#555555", label="key"))
     if "limit" in present:
         handles.append(Patch(fc="#2ca02c", alpha=0.15, ec="#4a8a4a", ls="--", label="allowed"))
     if "violation" in present:
         handles.append(Patch(fc=VIOLATION_COLOR, alpha=0.35, label="limit exceeded"))
+    if "end-step" in present:
+        handles.append(
+            Line2D(
+                [], [], color="#7a5a00", lw=3.0, marker="D", ms=5, label="step from rest at an end"
+            )
+        )
     for cls, what in (("C1", "acceleration step"), ("C0", "velocity step"), ("none", "jump")):
         if cls in present:
             handles.append(
