@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motionpath.checks.limits import key_at
+from motionpath.checks.limits import keys_at
 from motionpath.curves.build import PathCurves
 from motionpath.model.record import DictRecord
 from motionpath.splines import PiecewiseCubic
@@ -53,29 +53,32 @@ def _scales(curve: PiecewiseCubic, duration_s: float) -> np.ndarray:
     return np.array([span, span / duration_s, span / duration_s**2])
 
 
-def _class_of(jumps: np.ndarray, scale: np.ndarray, left: np.ndarray, right: np.ndarray) -> int:
-    """Highest order nu such that orders 0..nu have no jump; -1 if the position jumps."""
-    order = -1
-    for nu in range(3):
-        tol = RELATIVE_TOLERANCE * max(
-            scale[nu], np.max(np.abs(left[nu])), np.max(np.abs(right[nu]))
-        )
-        if np.max(np.abs(jumps[nu])) > tol:
-            break
-        order = nu
-    return order
+def _classes(jumps: np.ndarray, scale: np.ndarray, left: np.ndarray, right: np.ndarray):
+    """Per knot the highest order nu (K,) such that orders 0..nu have no jump (-1: the
+    position jumps); jumps, left, right (3, K, axes), scale (3,)."""
+    size = np.maximum(np.abs(left).max(axis=2), np.abs(right).max(axis=2))
+    tol = RELATIVE_TOLERANCE * np.maximum(scale[:, None], size)
+    ok = np.abs(jumps).max(axis=2) <= tol  # (3, K)
+    return np.where(ok[0], np.where(ok[1], np.where(ok[2], 2, 1), 0), -1)
 
 
-def _one_sided(curve: PiecewiseCubic, knot: int, closed: bool):
-    """Left and right limits (3, axes) of position, velocity, acceleration at a knot."""
-    if knot == 0:  # the seam of a closed curve: end of the last segment -> start of the first
+def _sides(curve: PiecewiseCubic, knots: np.ndarray, closed: bool):
+    """Left and right limits (3, K, axes) of position, velocity, acceleration at knots (K,)
+    (knot 0: the seam of a closed curve, the end of the last segment -> the start of the
+    first; a closed path may advance by a constant per loop, as a turntable, so the seam's
+    position counts as continuous)."""
+    k = np.asarray(knots, dtype=int)
+    inner = k[k > 0]
+    sides = [curve.knot_sides(nu, inner) for nu in range(3)]
+    left = np.stack([s[0] for s in sides])
+    right = np.stack([s[1] for s in sides])
+    if k.size and k[0] == 0:
         last = curve.segments
-        left = np.stack([curve.one_sided(last, nu, "left") for nu in range(3)])
-        right = np.stack([curve.one_sided(0, nu, "right") for nu in range(3)])
-        left[0] = right[0]  # a closed path may advance by a constant per loop (a turntable)
-        return left, right
-    left = np.stack([curve.one_sided(knot, nu, "left") for nu in range(3)])
-    right = np.stack([curve.one_sided(knot, nu, "right") for nu in range(3)])
+        seam_l = np.stack([curve.one_sided(last, nu, "left") for nu in range(3)])[:, None]
+        seam_r = np.stack([curve.one_sided(0, nu, "right") for nu in range(3)])[:, None]
+        seam_l[0] = seam_r[0]
+        left = np.concatenate([seam_l, left], axis=1)
+        right = np.concatenate([seam_r, right], axis=1)
     return left, right
 
 
@@ -93,26 +96,27 @@ def analyze_channels(curves: PathCurves) -> list[KnotReport]:
     """Every interior knot (and a closed path's seam) of every channel, in time order."""
     path = curves.path
     lo, hi = path.interval
-    reports = []
-    for ch, curve in zip(path.channels, curves.channels, strict=True):
-        scale = _scales(curve, hi - lo)
-        for knot in _knots(curve, path.closed, curves.internal_s((ch.name,))):
-            left, right = _one_sided(curve, knot, path.closed)
-            jumps = right - left
-            cls = CLASSES[_class_of(jumps, scale, left, right) + 1]
-            t = float(curve.breakpoints[knot])
-            reports.append(
-                KnotReport(
-                    index=knot,
-                    time_s=t,
-                    channel=ch.name,
-                    keyframe=key_at(path.keyframe_time_s, t),
-                    cls=cls,
-                    jumps={kind: float(jumps[nu, 0]) for nu, kind in enumerate(KINDS)},
-                )
-            )
-    reports.sort(key=lambda r: (r.time_s, path.index_of(r.channel)))
-    return reports
+    found = []  # (time, channel index, report) to sort
+    for c, (ch, curve) in enumerate(zip(path.channels, curves.channels, strict=True)):
+        knots = np.array(_knots(curve, path.closed, curves.internal_s((ch.name,))), dtype=int)
+        if knots.size == 0:
+            continue
+        left, right = _sides(curve, knots, path.closed)
+        jumps = right - left
+        classes = _classes(jumps, _scales(curve, hi - lo), left, right)
+        times = curve.breakpoints[knots]
+        keys = keys_at(path.keyframe_time_s, times)
+        for j in range(knots.size):
+            found.append(
+                (float(times[j]), c, KnotReport(
+                    index=int(knots[j]), time_s=float(times[j]), channel=ch.name,
+                    keyframe=None if keys[j] < 0 else int(keys[j]),
+                    cls=CLASSES[classes[j] + 1],
+                    jumps={kind: float(jumps[nu, j, 0]) for nu, kind in enumerate(KINDS)},
+                ))
+            )  # fmt: skip
+    found.sort(key=lambda item: item[:2])
+    return [r for _, _, r in found]
 
 
 @dataclass(frozen=True)
@@ -158,42 +162,50 @@ def analyze_groups(curves: PathCurves) -> list[GroupKnotReport]:
     for name in path.groups:
         curve = curves.group(name)
         scale = _scales(curve, hi - lo)
-        for knot in _knots(curve, path.closed, curves.internal_s(path.groups[name])):
-            left, right = _one_sided(curve, knot, path.closed)
-            order = _class_of(right - left, scale, left, right)
+        knots = np.array(_knots(curve, path.closed, curves.internal_s(path.groups[name])), int)
+        if knots.size == 0:
+            continue
+        left, right = _sides(curve, knots, path.closed)
+        orders = _classes(right - left, scale, left, right)
+        geometric = _geometric_classes(left, right, orders, scale)
+        times = curve.breakpoints[knots]
+        for j, knot in enumerate(knots):
             reports.append(
                 GroupKnotReport(
-                    name,
-                    knot,
-                    float(curve.breakpoints[knot]),
-                    CLASSES[order + 1],
-                    _geometric_class(left, right, order, scale),
+                    name, int(knot), float(times[j]), CLASSES[orders[j] + 1], str(geometric[j])
                 )
             )
     return reports
 
 
-def _geometric_class(left: np.ndarray, right: np.ndarray, order: int, scale: np.ndarray) -> str:
-    """G0/G1/G2 from the unit tangents and curvature vectors on both sides."""
-    if order < 0:
-        return "none"
+def _geometric_classes(
+    left: np.ndarray, right: np.ndarray, orders: np.ndarray, scale: np.ndarray
+) -> np.ndarray:
+    """G0/G1/G2 (or "none" where the position jumps) per knot (K,) from the unit tangents and
+    curvature vectors on both sides; left, right (3, K, axes), orders (K,) the parametric
+    classes (`_classes`)."""
+    norm = np.linalg.norm
     v_l, v_r = left[1], right[1]
-    speed_l, speed_r = np.linalg.norm(v_l), np.linalg.norm(v_r)
+    speed_l, speed_r = norm(v_l, axis=1), norm(v_r, axis=1)
     tiny = RELATIVE_TOLERANCE * scale[1]
-    if speed_l <= tiny or speed_r <= tiny:  # a stop: direction undefined, judge parametrically
-        return {0: "G0", 1: "G1", 2: "G2"}[order]
-    tan_l, tan_r = v_l / speed_l, v_r / speed_r
-    if np.linalg.norm(tan_l - tan_r) > 1e-7:
-        return "G0"
-    kappa_l = (left[2] - np.dot(left[2], tan_l) * tan_l) / speed_l**2
-    kappa_r = (right[2] - np.dot(right[2], tan_r) * tan_r) / speed_r**2
-    # relative to the curvatures and to |acceleration| / speed^2, the scale of the rounding in
-    # kappa: two straight pieces meeting (both kappa ~ 0, a beta-spline's tension joint) are G2
-    size = max(
-        np.linalg.norm(kappa_l),
-        np.linalg.norm(kappa_r),
-        np.linalg.norm(left[2]) / speed_l**2,
-        np.linalg.norm(right[2]) / speed_r**2,
-        1e-12,
-    )
-    return "G2" if np.linalg.norm(kappa_l - kappa_r) <= 1e-7 * size else "G1"
+    stop = (speed_l <= tiny) | (speed_r <= tiny)  # direction undefined: judged parametrically
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tan_l, tan_r = v_l / speed_l[:, None], v_r / speed_r[:, None]
+        turns = norm(tan_l - tan_r, axis=1) > 1e-7
+        kappa_l = (left[2] - np.sum(left[2] * tan_l, axis=1)[:, None] * tan_l) / speed_l[
+            :, None
+        ] ** 2
+        kappa_r = (right[2] - np.sum(right[2] * tan_r, axis=1)[:, None] * tan_r) / speed_r[
+            :, None
+        ] ** 2
+        # relative to the curvatures and to |acceleration| / speed^2, the scale of the rounding
+        # in kappa: two straight pieces meeting (both kappa ~ 0, a beta-spline's tension
+        # joint) are G2
+        size = np.maximum.reduce([
+            norm(kappa_l, axis=1), norm(kappa_r, axis=1), norm(left[2], axis=1) / speed_l**2,
+            norm(right[2], axis=1) / speed_r**2, np.full(orders.shape, 1e-12),
+        ])  # fmt: skip
+        same_curvature = norm(kappa_l - kappa_r, axis=1) <= 1e-7 * size
+    moving = np.where(turns, "G0", np.where(same_curvature, "G2", "G1"))
+    parametric = np.array(["G0", "G1", "G2"])[np.clip(orders, 0, 2)]
+    return np.where(orders < 0, "none", np.where(stop, parametric, moving))

@@ -73,9 +73,8 @@ def knot_jumps(curve: PiecewiseCubic, nu: int, from_rest: bool) -> tuple[np.ndar
     1-axis curve; with `from_rest` (nu >= 1) also at both ends, where the machine is at rest
     outside the path."""
     knots = np.arange(1, curve.segments)
-    left = np.array([curve.one_sided(k, nu, "left")[0] for k in knots])
-    right = np.array([curve.one_sided(k, nu, "right")[0] for k in knots])
-    times, jumps = curve.breakpoints[knots], right - left
+    left, right = curve.knot_sides(nu, knots)
+    times, jumps = curve.breakpoints[knots], (right - left)[:, 0]
     if from_rest and nu >= 1:
         start = curve.one_sided(0, nu, "right")[0]
         end = -curve.one_sided(curve.segments, nu, "left")[0]
@@ -197,6 +196,17 @@ def step_cause(channel, nu: int, time_s: float, interval: tuple[float, float]) -
 
 def key_at(key_times: np.ndarray, time_s: float) -> int | None:
     """The index of the keyframe at time_s (to 1e-6 of the path's span), or None."""
-    i = int(np.argmin(np.abs(key_times - time_s)))
+    i = int(keys_at(key_times, np.array([time_s]))[0])
+    return None if i < 0 else i
+
+
+def keys_at(key_times: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+    """Per time (N,) the index of the keyframe there (to 1e-6 of the path's span), else -1;
+    key_times (K,) increasing."""
+    key_times = np.asarray(key_times, dtype=float)
+    t = np.asarray(times_s, dtype=float)
+    hi = np.clip(np.searchsorted(key_times, t), 0, key_times.size - 1)
+    lo = np.clip(hi - 1, 0, key_times.size - 1)
+    nearest = np.where(np.abs(key_times[lo] - t) <= np.abs(key_times[hi] - t), lo, hi)
     span = key_times[-1] - key_times[0]
-    return i if abs(key_times[i] - time_s) <= 1e-6 * span else None
+    return np.where(np.abs(key_times[nearest] - t) <= 1e-6 * span, nearest, -1)

@@ -145,6 +145,19 @@ class PiecewiseCubic(Segmented):
         c = self.coeffs[rows, seg, :] * factors[:, None]
         return np.polyval(c, x) if c.shape[0] > 1 else c[0]
 
+    def knot_sides(self, nu: int, knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`one_sided` at every knot of `knots` (K,) at once (the same arithmetic): the nu-th
+        derivative from the left and from the right, each (K, axes)."""
+        k = np.asarray(knots, dtype=int)
+        factors, rows = _DERIVATIVE_ROWS[nu]
+        c = self.coeffs[rows] * factors[:, None, None]  # (n, S, axes)
+        right = c[-1, k, :]
+        x = (self.breakpoints[k] - self.breakpoints[k - 1])[:, None]
+        left = c[0, k - 1, :]
+        for row in c[1:]:  # Horner, as np.polyval
+            left = left * x + row[k - 1, :]
+        return left, right
+
     def __repr__(self) -> str:
         lo, hi = self.interval
         return (

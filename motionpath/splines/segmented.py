@@ -28,6 +28,16 @@ class Segmented:
         idx = np.searchsorted(self.breakpoints, time_s, side="right") - 1
         return np.clip(idx, 0, self.breakpoints.size - 2)
 
+    def knot_sides(self, nu: int, knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The nu-th derivative at breakpoints `knots` (K,) (interior ones: 1..segments-1)
+        from the left and from the right, each (K, axes); one `one_sided` call per knot here,
+        a subclass may do all at once."""
+        k = np.asarray(knots, dtype=int)
+        empty = np.zeros((0, self.axes))
+        left = np.array([self.one_sided(int(i), nu, "left") for i in k]) if k.size else empty
+        right = np.array([self.one_sided(int(i), nu, "right") for i in k]) if k.size else empty
+        return left, right
+
     def checked_times(self, time_s: np.ndarray | float, nu: int) -> np.ndarray:
         """time_s as a checked 1-D float array (a scalar becomes (1,)), inside the interval;
         `nu` one of `DERIVATIVES`."""
