@@ -87,14 +87,17 @@ def atomic_output(path: str | None, binary: bool = False, inputs: Iterable[str] 
 
 
 def write_csv(stream, names: list[str], chunks: Iterable[np.ndarray]) -> None:
+    """A header line, then one line per row: each number the shortest decimal that reads back
+    as the same float64 (exact), formatted by polars' CSV writer (Rust; about 2x the time of
+    writing the bytes, where Python's own formatting takes 20x; bench/bench_output.py)."""
     import numpy as np
+    import polars as pl
 
     stream.write(",".join(names) + "\n")
-    row = ",".join(["%.15g"] * len(names)) + "\n"
     for table in chunks:  # straight to the stream: memory stays flat however long the path
-        # one format call per chunk: the bytes of numpy.savetxt(fmt="%.15g"), 1.5x faster
-        table = np.asarray(table, dtype=float)
-        stream.write((row * table.shape[0]) % tuple(table.ravel().tolist()))
+        table = np.asarray(table, dtype=float).reshape(-1, len(names))
+        frame = pl.from_numpy(table, schema=[f"c{i}" for i in range(len(names))])
+        stream.write(frame.write_csv(include_header=False))
 
 
 def write_json(stream, names: list[str], chunks: Iterable[np.ndarray], meta: dict) -> None:

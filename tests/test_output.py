@@ -8,7 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from motionpath_cli.output import write_npz
+from motionpath_cli.output import write_csv, write_npz
 
 
 class CountingFile(io.BytesIO):
@@ -71,3 +71,19 @@ def test_npz_refuses_a_row_count_other_than_announced():
         write_npz(io.BytesIO(), ["a", "b"], _chunks(table, 2), 4)
     with pytest.raises(ValueError, match="5 rows written, 6 announced"):
         write_npz(io.BytesIO(), ["a", "b"], _chunks(table, 2), 6)
+
+
+def test_csv_numbers_read_back_as_the_same_floats():
+    rng = np.random.default_rng(7)
+    table = np.column_stack([
+        np.arange(1000) / 1000.0, rng.standard_normal(1000) * 1e3, rng.standard_normal(1000) * 1e-9,
+        np.r_[0.0, -0.0, 1e-300, 1e300, 0.1 + 0.2, rng.standard_normal(995)],
+    ])  # fmt: skip
+    out = io.StringIO()
+    write_csv(out, ["t", "a", "b", "c"], _chunks(table, 333))
+    text = out.getvalue()
+    lines = text.splitlines()
+    assert lines[0] == "t,a,b,c" and len(lines) == 1001
+    back = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1)
+    assert np.array_equal(back, table)  # every bit
+    assert "0.30000000000000004" in text and "1e-300" in text
