@@ -8,7 +8,10 @@ of this process (the streamer; the simulator runs in its own process). Not part 
         [--repeat N] [--log-dir DIR | none] [--spin-ms MS]
 
 Each rate starts with a `bare` row: the same pacer on the same deadlines with nothing to send
-and no simulator running, what this machine gives any loop. Missed deadlines by cause:
+and no simulator running, what this machine gives any loop. `--realtime none,fifo,mlock,pin,all`
+runs the bare pacer and the stream under each set of real-time options in turn (interleaved;
+`motionpath.devices.realtime`): fifo = SCHED_FIFO 20, mlock = memory locked, pin = the loop on
+the last CPU and the simulator on the others. Missed deadlines by cause:
 "stalled", passed while the process was not running (seen by the pacer's spin); "slow", the
 cycle before (send, read, log) ran past the deadline; the rest woke late otherwise.
 """
@@ -27,13 +30,23 @@ import numpy as np
 from motionpath.devices.drivers.dynamixel import DynamixelDevice
 from motionpath.devices.log import StreamLog
 from motionpath.devices.pacing import MonotonicClock, Pacer
+from motionpath.devices.realtime import FIFO_SPIN_S, realtime, under_fifo
 from motionpath.devices.streamer import DEFAULT_SPIN_S, Streamer, gc_paused, plan_stream
 from motionpath.errors import DeviceError
 from motionpath.io.devicefile import parse_device_file
 from motionpath.io.pathfile import parse_path
+from motionpath.model.device import Realtime
 from motionpath_simulators.dynamixel import start_bus
 
 IDS = (1, 2, 3, 4, 5, 6)
+#: the option sets of --realtime
+REALTIME_SETS = {
+    "none": None,
+    "fifo": Realtime(priority=20, lock_memory=False, cpu=None),
+    "mlock": Realtime(priority=None, lock_memory=True, cpu=None),
+    "pin": Realtime(priority=None, lock_memory=False, cpu=-1),
+    "all": Realtime(),
+}
 
 
 def path_text(seconds: float) -> str:
@@ -70,7 +83,12 @@ def device_text(feedback_every: int, spin_ms: float | None = None) -> str:
 
 
 def run(
-    rate_hz: float, seconds: float, feedback_every: int, spin_ms: float | None, log_dir: str | None
+    rate_hz: float,
+    seconds: float,
+    feedback_every: int,
+    spin_ms: float | None,
+    log_dir: str | None,
+    options: Realtime | None = None,
 ) -> dict:
     path = parse_path(path_text(seconds), "bench.yaml")
     with start_bus(ids=IDS) as bus:
@@ -84,7 +102,8 @@ def run(
         streamer = Streamer(DynamixelDevice(cfg), cfg, plan, log=log)
         cpu0 = resource.getrusage(resource.RUSAGE_SELF)
         wall0 = time.perf_counter()
-        result = streamer.run()
+        with realtime(options, print):
+            result = streamer.run()
         wall = time.perf_counter() - wall0
         cpu1 = resource.getrusage(resource.RUSAGE_SELF)
     cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
@@ -94,7 +113,9 @@ def run(
     return s
 
 
-def bare_loop(rate_hz: float, seconds: float, spin_ms: float | None) -> dict:
+def bare_loop(
+    rate_hz: float, seconds: float, spin_ms: float | None, options: Realtime | None = None
+) -> dict:
     """The machine's floor: the same pacer on the same deadlines with nothing to do, no simulator.
     What it misses, any loop on this machine misses."""
     spin_s = DEFAULT_SPIN_S if spin_ms is None else 1e-3 * spin_ms
@@ -102,7 +123,9 @@ def bare_loop(rate_hz: float, seconds: float, spin_ms: float | None) -> dict:
     offsets = np.arange(int(seconds * rate_hz) + 1) / rate_hz
     late = skipped = 0
     lateness = []
-    with gc_paused():
+    with gc_paused(), realtime(options, print):
+        if spin_ms is None and under_fifo():  # as the streamer does
+            pacer.spin_s = FIFO_SPIN_S
         pacer.restart()
         k = 0
         while k < offsets.size:
@@ -129,6 +152,7 @@ def main() -> None:
     ap.add_argument("--feedback-every", default="1", help="comma list, e.g. 1,10,0 (0: no reads)")
     ap.add_argument("--repeat", type=int, default=1, help="run each rate's set this many times")
     ap.add_argument("--spin-ms", type=float, default=None, help="pacer spin (default: streamer's)")
+    ap.add_argument("--realtime", default="none", help=f"comma list of {', '.join(REALTIME_SETS)}")
     ap.add_argument(
         "--log-dir",
         default=None,
@@ -150,17 +174,19 @@ def main() -> None:
         "/ after a slow cycle)"
     )
     rates = [float(r) for r in args.rates.split(",")]
-    for rate in (r for r in rates for _ in range(args.repeat)):
-        b = bare_loop(rate, args.seconds, args.spin_ms)
+    sets = args.realtime.split(",")
+    for rate, name in ((r, n) for r in rates for _ in range(args.repeat) for n in sets):
+        options = REALTIME_SETS[name]
+        b = bare_loop(rate, args.seconds, args.spin_ms, options)
         print(
             f"{rate:5.0f} {'-':>3} {'bare':>6} {b['missed']:6d} {b['skipped']:5d} "
             f"{'':62} {b['wake_p99_ms']:8.3f} {'':6} {'':7} {'':5} {b['stalls']:6d} "
-            f"{b['stall_max_ms']:9.2f}  the pacer alone, nothing sent",
+            f"{b['stall_max_ms']:9.2f}  the pacer alone, nothing sent [realtime {name}]",
             flush=True,
         )
         for every in (int(f) for f in args.feedback_every.split(",")):
             try:
-                s = run(rate, args.seconds, every, args.spin_ms, args.log_dir)
+                s = run(rate, args.seconds, every, args.spin_ms, args.log_dir, options)
             except DeviceError as exc:
                 print(f"{rate:5.0f} {every:3d} stopped by a fault: {exc}")
                 continue
@@ -172,7 +198,7 @@ def main() -> None:
                 f"{s['read_max_ms']:8.3f} {s['lateness_p99_ms']:8.3f} {s['cpu_percent']:6.1f} "
                 f"{s['missed_in_stalls']:7d} {s['missed_after_work']:5d} {s['stalls']:6d} "
                 f"{s['stall_max_ms']:9.2f} {s['comm_errors']:3d} errors"
-                f"  {s['outcome']}",
+                f"  {s['outcome']} [realtime {name}]",
                 flush=True,
             )
 

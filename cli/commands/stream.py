@@ -55,6 +55,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "against an in-memory loopback device",
     )
     p.add_argument("--faults", help="with port sim:NAME: the simulator's fault spec")
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="run the pacing loop under SCHED_FIFO, with memory locked, pinned to a CPU away "
+        "from the simulator, where the OS allows each (as `realtime: true` in the device file)",
+    )
     add_fastest_argument(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no status line")
     p.add_argument(
@@ -120,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
             log_path=args.log, log_meta=meta, faults=args.faults, on_status=status,
             notify=lambda text: print(text, file=sys.stderr), frames=args.frames,
             from_frame=args.from_frame, frame_hook=args.frame_hook,
+            realtime=_realtime_option(args),
         )  # fmt: skip
     finally:
         status.close()
@@ -161,3 +168,11 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     return ExitStatus.OK if result.outcome == "completed" else ExitStatus.LIMITS_EXCEEDED
+
+
+def _realtime_option(args: argparse.Namespace):
+    if not args.realtime:
+        return None
+    from motionpath.model.device import Realtime
+
+    return Realtime()

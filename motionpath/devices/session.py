@@ -40,10 +40,11 @@ from motionpath.devices.frames import (
 from motionpath.devices.lifecycle import stop_on_signals
 from motionpath.devices.log import StreamLog
 from motionpath.devices.pacing import Clock, ManualClock
+from motionpath.devices.realtime import realtime as run_realtime
 from motionpath.devices.registry import create_device, resolve_port
 from motionpath.devices.streamer import Streamer, StreamPlan, StreamResult, StreamStatus
 from motionpath.errors import InputError, LimitExceededError
-from motionpath.model.device import DeviceConfig
+from motionpath.model.device import DeviceConfig, Realtime
 from motionpath.model.path import Path
 from motionpath.model.timing import TimeLaw
 
@@ -186,6 +187,7 @@ def stream_path(
     from_frame: int = 0,
     frame_hook: FrameHook | str | None = None,
     report: Preflight | None = None,
+    realtime: Realtime | None = None,
 ) -> SessionResult:
     """Check, connect, stream (or shoot frame by frame) and stop; see the module docstring.
 
@@ -193,7 +195,9 @@ def stream_path(
     the device was stopped as `on_fault` says and the log keeps everything up to it). `notify`
     gets one-line messages for a person (the simulator started, the plan); a dry run runs on a
     manual clock (no waiting) unless `clock` is given. `frame_hook`: a shell command or a
-    callable per frame; None asks the operator (a dry run shoots nothing and asks nobody)."""
+    callable per frame; None asks the operator (a dry run shoots nothing and asks nobody).
+    `realtime`: the pacing loop's real-time options (default: the device file's `realtime:`;
+    `motionpath.devices.realtime`), not for a dry run or frame mode."""
     driver, config = prepare_device(config)
     _refuse_overwriting_inputs(log_path, path.source, config.source)
     if frames:
@@ -238,9 +242,19 @@ def stream_path(
             runner.hook = _frame_hook(frame_hook, runner, dry_run)
         else:
             runner = Streamer(device, used, plan, clock=clock, log=log, on_status=on_status)
-        with stop_on_signals(runner):
+        options = None if frames or dry_run else (realtime or used.realtime)
+        with stop_on_signals(runner), run_realtime(options, say) as applied:
+            if applied and log is not None:
+                log.event("realtime: " + ", ".join(applied))
+            if applied:
+                say("realtime: " + ", ".join(applied))
             result = runner.run()
     return SessionResult(plan, result, label, dry_run)
+
+
+def refuse_overwriting_inputs(log_path: str | None, *inputs: str | None) -> None:
+    """Refuse a log path that is one of the stream's input files (a rig's too)."""
+    _refuse_overwriting_inputs(log_path, *inputs)
 
 
 def _refuse_overwriting_inputs(log_path: str | None, *inputs: str | None) -> None:

@@ -37,6 +37,7 @@ from motionpath.devices.base import Device, TransientDeviceError
 from motionpath.devices.lifecycle import DeviceRun, PlanRunner
 from motionpath.devices.log import StreamLog, following_error
 from motionpath.devices.pacing import Clock, MonotonicClock, Pacer
+from motionpath.devices.realtime import FIFO_SPIN_S, under_fifo
 from motionpath.devices.rejoin import plan_rejoin
 from motionpath.devices.safety import check_position, plan_move, plan_stop
 from motionpath.errors import DeviceError, InputError, LimitExceededError
@@ -265,6 +266,7 @@ class Streamer(PlanRunner):
         default_spin = DEVICE_CLOCK_SPIN_S if own else DEFAULT_SPIN_S
         spin = next(s for s in (spin_s, config.spin_s, default_spin) if s is not None)
         self.pacer = Pacer(self.clock, spin)
+        self._spin_chosen = spin_s is not None or config.spin_s is not None
         self.stats = StreamStats()
         self.limits = plan.limits
         self._status_every = max(1, int(round(status_interval_s * plan.rate_hz)))
@@ -297,7 +299,12 @@ class Streamer(PlanRunner):
     def run(self) -> StreamResult:
         """Open, approach, stream, come to rest, close. Raises DeviceError on a fault.
 
-        The cyclic garbage collector is paused meanwhile (`gc_paused`)."""
+        The cyclic garbage collector is paused meanwhile (`gc_paused`). Under SCHED_FIFO
+        (`motionpath.devices.realtime`) the pacer spins only FIFO_SPIN_S before each deadline
+        unless a spin was chosen: a FIFO thread that spins whole periods is throttled by the
+        kernel for 50 ms a second (`sched_rt_runtime_us`), and one that sleeps wakes on time."""
+        if not self._spin_chosen and self.clock.spins and under_fifo():
+            self.pacer.spin_s = FIFO_SPIN_S  # the scheduler wakes a FIFO thread on time
         with gc_paused():
             return self._run()
 
@@ -544,6 +551,10 @@ class Streamer(PlanRunner):
         )
         whole = np.abs(rej.s - np.round(rej.s)) < 1e-9
         samples = np.where(whole, np.round(rej.s), -1).astype(int)
+        # after the ramp the rows are the path itself, at the held fractional offset when a
+        # ramp was cut short: each is the path's sample at or before it
+        after = np.arange(rej.s.size) >= rej.ramp
+        samples = np.where(after & ~whole, np.floor(rej.s), samples).astype(int)
         self.pacer.restart(grid_s)
         return rej.rows, np.arange(1, rej.rows.shape[0] + 1) * self.period_s, samples, rej.s
 

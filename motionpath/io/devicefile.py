@@ -24,14 +24,16 @@ from motionpath.io.schema import (
     suggest,
 )
 from motionpath.io.yaml_source import YList, YMap, parse_yaml, read_yaml_file
-from motionpath.model.device import Approach, AxisMap, DeviceConfig, StopMode
+from motionpath.model.device import Approach, AxisMap, DeviceConfig, Realtime, StopMode
 from motionpath.model.limits import Limits
 from motionpath.units import canonical
 
 TOP_KEYS = (
     "name", "driver", "port", "settings", "rate", "spin_ms", "feedback_every", "following_error",
-    "max_comm_errors", "max_missed_fraction", "on_fault", "on_end", "approach", "axes"
+    "max_comm_errors", "max_missed_fraction", "on_fault", "on_end", "approach", "axes",
+    "realtime",
 )  # fmt: skip
+REALTIME_KEYS = ("priority", "lock_memory", "cpu")
 AXIS_KEYS = (
     "axis", "unit", "ticks_per_rev", "scale", "zero", "direction", "gear_ratio", "limits",
     "following_error"
@@ -138,6 +140,7 @@ def device_from_data(root: Any, file: str) -> DeviceConfig:
         settings=settings,
         rate_hz=rate,
         spin_s=spin_s,
+        realtime=_realtime(root),
         feedback_every=feedback_every,
         following_error=following,
         max_comm_errors=max_comm,
@@ -199,6 +202,36 @@ def _stop_mode(m: YMap, key: str, default: StopMode) -> StopMode:
     if value not in STOP_MODES:
         raise PathFileError(f"{key}: unknown mode {value!r}{suggest(value, STOP_MODES)}", m.at(key))
     return StopMode(value)
+
+
+def _realtime(root: YMap) -> Realtime | None:
+    """`realtime: true` (every option at its default), false, or a mapping of the options."""
+    if "realtime" not in root:
+        return None
+    value = root["realtime"]
+    if isinstance(value, bool):
+        return Realtime() if value else None
+    m = require_map(value, root.at("realtime"), "`realtime`")
+    check_keys(m, REALTIME_KEYS, "`realtime`")
+    out: dict[str, Any] = {}
+    if "priority" in m:
+        out["priority"] = _count(m, "priority", 50, minimum=0) or None
+        if out["priority"] is not None and out["priority"] > 99:
+            raise PathFileError(
+                "realtime.priority must be 1..99 (0: no SCHED_FIFO)", m.at("priority")
+            )
+    if "lock_memory" in m:
+        if not isinstance(m["lock_memory"], bool):
+            raise PathFileError("realtime.lock_memory must be true or false", m.at("lock_memory"))
+        out["lock_memory"] = m["lock_memory"]
+    if "cpu" in m:
+        cpu = m["cpu"]
+        if cpu is not None and (isinstance(cpu, bool) or not isinstance(cpu, int)):
+            raise PathFileError(
+                "realtime.cpu must be a CPU index (-1: the last), or null: not pinned", m.at("cpu")
+            )
+        out["cpu"] = cpu
+    return Realtime(**out)
 
 
 def _approach(root: YMap) -> Approach:

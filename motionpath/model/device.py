@@ -62,6 +62,19 @@ class Approach:
     timeout_s: float = 5.0
 
 
+@dataclass(frozen=True)
+class Realtime:
+    """Real-time options for the pacing loop (`motionpath.devices.realtime`): SCHED_FIFO at
+    `priority`, memory locked, pinned to CPU index `cpu` (-1: the last); None: leave it be."""
+
+    #: below the kernel's threaded interrupts (SCHED_FIFO 50): at 50 or above, a loop that
+    #: busy-waits for a reply (the Dynamixel SDK's does) starves the interrupt thread that would
+    #: deliver it (measured: no answer from the servos at 50, clean streams at 20)
+    priority: int | None = 20
+    lock_memory: bool = True
+    cpu: int | None = -1
+
+
 @dataclass(frozen=True, eq=False)
 class DeviceConfig:
     """A whole device file. `settings` are the driver's own (validated by the driver, which can
@@ -73,6 +86,7 @@ class DeviceConfig:
     settings: dict[str, Any] = field(default_factory=dict)
     rate_hz: float | None = None
     spin_s: float | None = None  # pacer: spin (not sleep) this long before each deadline
+    realtime: Realtime | None = None  # the pacing loop's real-time options (None: none)
     feedback_every: int = 1
     following_error: float | None = None
     max_comm_errors: int = 3
