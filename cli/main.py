@@ -21,6 +21,8 @@ COMMANDS = (
     ("demo", "demo"),
     ("export", "export"),
     ("import", "importfile"),
+    ("record", "record"),
+    ("fit", "fit"),
     ("completion", "completion"),
 )
 

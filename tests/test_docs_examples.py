@@ -86,14 +86,37 @@ def workdir(tmp_path, monkeypatch):
 
 
 def _runs_a_device(cmd: str) -> bool:
-    return (" stream " in f" {cmd} " and "--dry-run" not in cmd) or "--log run.csv" in cmd
+    return (
+        (" stream " in f" {cmd} " and "--dry-run" not in cmd)
+        or "--log run.csv" in cmd
+        or " record " in f" {cmd} "
+    )
+
+
+#: options whose value is a file the command writes
+_WRITES = ("-o", "--output", "--log", "--plot")
+
+
+def _device_commands(commands: list) -> list[bool]:
+    """Per command, whether it runs with the devices: it moves one, or it reads a file that a
+    command running with the devices wrote before it (a recorded take, a stream's log)."""
+    made: set[str] = set()
+    out = []
+    for _, _, cmd in commands:
+        words = shlex.split(cmd.split(" | ")[0])
+        device = _runs_a_device(cmd) or any(w in made for w in words[1:])
+        if device:
+            made.update(w for flag, w in zip(words, words[1:], strict=False) if flag in _WRITES)
+        out.append(device)
+    return out
 
 
 @pytest.mark.slow  # some 40 whole commands, plots and 1 kHz samples among them (~20 s)
 def test_each_command_without_a_device_runs_as_written(workdir):
     ran = 0
-    for doc, line, cmd in COMMANDS + _help_examples():
-        if _runs_a_device(cmd):
+    commands = COMMANDS + _help_examples()
+    for (doc, line, cmd), device in zip(commands, _device_commands(commands), strict=True):
+        if device:
             continue
         status, _, err = main_cli(*shlex.split(cmd.split(" | ")[0])[1:])  # a pipe's first part
         assert status == 0, f"{doc.name}:{line}: {cmd}: {err}"
@@ -103,7 +126,8 @@ def test_each_command_without_a_device_runs_as_written(workdir):
 
 @pytest.mark.slow
 def test_each_streaming_command_runs_as_written_on_the_simulators(workdir):
-    streams = [(d, n, c) for d, n, c in COMMANDS + _help_examples() if _runs_a_device(c)]
+    commands = COMMANDS + _help_examples()
+    streams = [c for c, device in zip(commands, _device_commands(commands), strict=True) if device]
     assert streams
     for doc, line, cmd in streams:  # in the docs' order: a stream's log, then its plot
         proc = run_cli(*shlex.split(cmd)[1:], cwd=workdir)

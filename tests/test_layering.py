@@ -39,6 +39,8 @@ ROOMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "io": ((*CORE, "splines", "orientation", "devices.registry"), ("numpy", "yaml", "pygltflib")),
     # interop evaluates a path (curves, time laws) into what io's interchange formats write
     "interop": ((*NUMERICS, "io"), ("numpy",)),
+    # fitting turns a take into a path file and verifies it as io reads path files
+    "fitting": ((*NUMERICS, "io"), ("numpy",)),
     # devices start simulators as child processes (motionpath_simulators is only located)
     "devices": ((*NUMERICS, "devices"), ("numpy", "motionpath_simulators")),
     "devices.drivers": (

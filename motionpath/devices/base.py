@@ -63,6 +63,11 @@ class Device:
     #: While the machine holds still between frames, resend the held position at least this
     #: often (s), e.g. a bus watchdog's period; None: holding needs nothing.
     keepalive_s: float | None = None
+    #: How a person moves the machine by hand for `motionpath record`, in a few words ("torque
+    #: off", "teach mode"): `begin_teach` makes it safe to move, `read_positions` then measures
+    #: where the hand took it, `end_teach` holds it there. None: it cannot be taught, and
+    #: `teach_refusal` says why.
+    teach_mode: str | None = None
 
     @property
     def axes(self) -> tuple[str, ...]:
@@ -144,6 +149,26 @@ class Device:
         moves each axis (checked against the velocity limits before the first frame); None:
         not known."""
         return None
+
+    def teach_refusal(self) -> str:
+        """Why the machine cannot be moved by hand and measured (with `teach_mode` None)."""
+        if not self.capabilities.feedback:
+            return "it has no position feedback"
+        return (
+            "what it reports is where it was commanded to, not a measurement of where a hand "
+            "moved it"
+        )
+
+    def begin_teach(self) -> None:
+        """With `teach_mode`, once opened: let the machine be moved by hand (servos limp,
+        freedrive); `read_positions` measures it until `end_teach`."""
+        raise NotImplementedError(f"{type(self).__name__} cannot be taught by hand")
+
+    def end_teach(self) -> np.ndarray | None:
+        """With `teach_mode`: hold the machine where the hand left it, without a jump (e.g.
+        the goal set to the present position before the torque comes on); returns where it is
+        held (axes,), or None when not known. Safe to call when teaching never began."""
+        raise NotImplementedError(f"{type(self).__name__} cannot be taught by hand")
 
     def request_positions(self) -> bool:
         """With `pipelined_feedback`: start a read; False if the device holds it back (e.g. a

@@ -113,10 +113,12 @@ def resolve_port(
     stack: contextlib.ExitStack,
     faults: str | None = None,
     notify: Callable[[str], None] | None = None,
+    options: list[str] | None = None,
 ) -> DeviceConfig:
     """`config` with a `sim:NAME` port replaced by the address of simulator NAME (`sim:` alone:
-    the driver's own), started on `stack` for as long as it is open, with `faults` injected;
-    any other config as it is. `notify` is told where the simulator runs."""
+    the driver's own), started on `stack` for as long as it is open, with `faults` injected
+    and the simulator's own `options` (e.g. ["--hand", "on"]); any other config as it is.
+    `notify` is told where the simulator runs."""
     import dataclasses
 
     from motionpath.devices.simulators import (
@@ -134,7 +136,7 @@ def resolve_port(
     extra = []
     if name in TAKES_BAUD and "baud" in config.settings:  # the simulated bus at the file's baud
         extra = ["--baud", str(int(config.settings["baud"]))]
-    args = simulator_args(ids, faults, extra)
+    args = simulator_args(ids, faults, extra + list(options or []))
     _, address = stack.enter_context(start_simulator(name, args))
     if notify is not None:
         notify(f"started simulator {name} on {address}")

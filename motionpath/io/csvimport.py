@@ -47,17 +47,8 @@ def csv_path_text(
         raise PathFileError("a `frame` column needs --fps (the rate the frames play at)", loc0)
     if len(header) < 2:
         raise PathFileError("the table names no channel after its first column", loc0)
-    channels, units = [], {}
-    for j, column in enumerate(header[1:], start=1):
-        m = _UNIT.match(column)
-        ch, unit = (m["name"], m["unit"]) if m else (column, "")
-        if not NAME_PATTERN.match(ch) or ch in ("t", "frame", "label"):
-            raise PathFileError(
-                f"column {column!r} cannot name a channel",
-                SourceLocation(file, _header_line(file), _header_col(file, j)),
-            )
-        channels.append(ch)
-        units[ch] = unit
+    channels, unit_list = header_channels(file, header)
+    units = dict(zip(channels, unit_list, strict=True))
     key = table.values[:, 0]
     check_increasing(table, 0, key, "frame" if first == "frame" else "time")
     keep = keep_every(key.size, every)
@@ -91,6 +82,26 @@ def csv_path_text(
         channels={ch: ({"unit": units[ch]} if units[ch] else {}) for ch in channels},
         keyframes=keyframes,
     )
+
+
+def header_channels(file: str, header: tuple[str, ...]) -> tuple[list[str], list[str]]:
+    """The channels and their units ("" for none) named by a header's columns after the first:
+    `x` or `x[mm]`; a column that cannot name a channel is refused at its place."""
+    channels, units = [], []
+    for j, column in enumerate(header[1:], start=1):
+        m = _UNIT.match(column)
+        ch, unit = (m["name"].strip(), m["unit"].strip()) if m else (column, "")
+        if not NAME_PATTERN.match(ch) or ch in ("t", "frame", "label") or ch in channels:
+            why = "appears twice" if ch in channels else "cannot name a channel"
+            raise PathFileError(f"column {column!r} {why}", header_location(file, j))
+        channels.append(ch)
+        units.append(unit)
+    return channels, units
+
+
+def header_location(file: str, field: int = 0) -> SourceLocation:
+    """Where field `field` (from 0) of the table's header row is."""
+    return SourceLocation(file, _header_line(file), _header_col(file, field) if field else 1)
 
 
 def _read(file: str):

@@ -116,11 +116,13 @@ def read_numeric_table(
     what: str,
     widths: Iterable[int] | None = None,
     check_names: bool = True,
+    missing: bool = False,
 ) -> NumericTable:
     """Read a table of numbers. sep: ',' for CSV, None for whitespace (.chan, raw moves).
     header: True (the first row names the columns), False (none), None (a first row that is
     not numbers is the header). Blank lines and lines starting with '#' are skipped. Every row
-    must have as many fields as the first (or one of `widths` when given). Each error is a
+    must have as many fields as the first (or one of `widths` when given). With `missing`, an
+    empty field or one of `MISSING` (nan, NA, ...) is a missing value, NaN. Each error is a
     `PathFileError` at file:line:col."""
     file = str(file)
     try:
@@ -161,7 +163,7 @@ def read_numeric_table(
             )
         row = []
         for col, field in fields:
-            value = _number(field)
+            value = math.nan if missing and field in MISSING else _number(field)
             if value is None:
                 shown = field if len(field) <= 30 else field[:27] + "..."
                 raise PathFileError(
@@ -174,6 +176,10 @@ def read_numeric_table(
     if not rows:
         raise PathFileError(f"{file}: no rows of numbers in this {what}")
     return NumericTable(file, names, np.array(rows, dtype=float), np.array(lines), tuple(cols))
+
+
+#: What a field with no measurement may say in a table read with `missing=True`.
+MISSING = frozenset({"", "nan", "NaN", "NAN", "NA", "N/A", "null"})
 
 
 def _is_number(text: str) -> bool:

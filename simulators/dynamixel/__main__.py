@@ -1,5 +1,5 @@
 """CLI: ``python -m motionpath_simulators.dynamixel --ids 1,2 [--model 1020] [--faults SPEC]
-[--baud 1000000] [--protocol 2] [--wire-model]``.
+[--baud 1000000] [--protocol 2] [--wire-model] [--hand SPEC]``.
 
 Prints the pty path (one line, flushed) and serves until SIGINT/SIGTERM.
 """
@@ -11,6 +11,7 @@ import sys
 
 from .bus import BusConfig, serve
 from .faults import FaultSpecError, parse_faults
+from .hand import HandSpecError, parse_hand
 from .servo import MODELS
 
 
@@ -41,18 +42,22 @@ def main(argv: list[str] | None = None) -> int:
                         help="initial return delay time, 2 us units (0..254)")
     parser.add_argument("--packet-gap-ms", type=float, default=None,
                         help="drop a partial packet after this inter-byte gap (e.g. 1.5)")
+    parser.add_argument("--hand", metavar="SPEC", default="off",
+                        help='a hand turns the servos while their torque is off (for '
+                             '`motionpath record`): "on", or e.g. "noise=0.6,glitch=0.3,seed=1"')
     parser.add_argument("--capture", metavar="FILE", default=None,
                         help="write every byte on the bus to FILE (time, direction, hex); decode "
                              "with python -m motionpath_simulators.dynamixel.capture FILE")
     args = parser.parse_args(argv)
     try:
         parse_faults(args.faults)
-    except FaultSpecError as exc:
+        parse_hand(args.hand)
+    except (FaultSpecError, HandSpecError) as exc:
         parser.error(str(exc))
     gap_s = None if args.packet_gap_ms is None else args.packet_gap_ms / 1000.0
     cfg = BusConfig(args.ids, args.model, args.faults, args.baud, args.wire_model,
                     args.return_delay, gap_s, capture_path=args.capture,
-                    protocol=args.protocol)
+                    protocol=args.protocol, hand=args.hand)
 
     def announce(path: str) -> None:
         print(path, flush=True)

@@ -62,6 +62,7 @@ from typing import Any
 
 from . import protocol as p
 from .faults import FaultSpec, parse_faults
+from .hand import Hand, parse_hand
 from .servo import BAUD_INDEX, Servo, WriteError
 
 BITS_PER_BYTE = 10
@@ -545,6 +546,7 @@ class BusConfig:
     record_goals: bool = False  # keep every goal written (`SimBus.goals()`)
     capture_path: str | None = None  # raw traffic log (see `Capture`)
     protocol: int = 2  # 1: the servos speak Protocol 1.0 (protocol type 1), as MX servos ship
+    hand: str = "off"  # a hand turning the servos while their torque is off (`hand` grammar)
 
 
 def make_core(cfg: BusConfig) -> BusCore:
@@ -552,10 +554,12 @@ def make_core(cfg: BusConfig) -> BusCore:
     index = {bps: i for i, bps in BAUD_INDEX.items()}
     if cfg.baud_bps not in index:
         raise ValueError(f"baud {cfg.baud_bps} is not an X-series rate: {sorted(index)}")
+    spec = parse_hand(cfg.hand)
     servos = {
         i: Servo(i, cfg.model, cfg.initial_position_ticks, index[cfg.baud_bps],
-                 cfg.return_delay_2us, cfg.protocol)
-        for i in cfg.ids
+                 cfg.return_delay_2us, cfg.protocol,
+                 None if spec is None else Hand(spec, place, i))
+        for place, i in enumerate(cfg.ids)
     }
     return BusCore(servos, parse_faults(cfg.faults), cfg.wire_model, cfg.baud_bps,
                    goal_log=[] if cfg.record_goals else None)
@@ -887,7 +891,7 @@ def start_bus(ids: tuple[int, ...] = (1, 2), model: int = 1020, faults: str = ""
               baud: int = 1_000_000, wire_model: bool = False, return_delay_2us: int = 250,
               packet_gap_s: float | None = None,
               initial_position_ticks: int = 2048, record_goals: bool = False,
-              capture_path: str | None = None, protocol: int = 2) -> SimBus:
+              capture_path: str | None = None, protocol: int = 2, hand: str = "off") -> SimBus:
     """Start a simulated bus of servos `ids` in its own process; returns a running SimBus.
 
     `faults` follows the grammar of `motionpath_simulators.dynamixel.faults`; `packet_gap_s` (e.g.
@@ -896,8 +900,11 @@ def start_bus(ids: tuple[int, ...] = (1, 2), model: int = 1020, faults: str = ""
     `record_goals` keeps every goal written (`SimBus.goals`); `capture_path` writes the raw traffic
     there (`Capture`); `protocol` 1 makes the servos speak Protocol 1.0 instead of 2.0. A servo
     hears only what is sent at its `baud` in its protocol (the line speed the client set).
+    `hand` (the grammar of `motionpath_simulators.dynamixel.hand`) turns the servos while
+    their torque is off.
     """
     parse_faults(faults)  # fail here, in the caller, on a bad spec
+    parse_hand(hand)
     cfg = BusConfig(tuple(ids), model, faults, baud, wire_model, return_delay_2us, packet_gap_s,
-                    initial_position_ticks, record_goals, capture_path, protocol)
+                    initial_position_ticks, record_goals, capture_path, protocol, hand)
     return SimBus(cfg)

@@ -16,6 +16,7 @@ import struct
 from dataclasses import dataclass
 
 from . import protocol as p
+from .hand import Hand
 
 TICKS_PER_REV = 4096
 VELOCITY_UNIT_RPM = 0.229
@@ -143,7 +144,8 @@ class Servo:
     """
 
     def __init__(self, dxl_id: int, model_number: int = 1020, initial_position_ticks: int = 2048,
-                 baud_index: int = 3, return_delay_2us: int = 250, protocol: int = 2) -> None:
+                 baud_index: int = 3, return_delay_2us: int = 250, protocol: int = 2,
+                 hand: Hand | None = None) -> None:
         if model_number not in MODELS:
             raise ValueError(f"unknown model number {model_number}; known: {sorted(MODELS)}")
         self.model = MODELS[model_number]
@@ -158,6 +160,9 @@ class Servo:
         self.last_packet_s = 0.0
         self.registered: tuple[int, bytes] | None = None
         self._move_limits: tuple[float, float] | None = None  # time-based profile (vmax, amax)
+        #: a hand that turns the shaft while the torque is off (`hand.Hand`), None: nobody
+        self.hand = hand
+        self._reading_ticks = 0.0  # what a reading of Present Position adds (the hand's noise)
         self._factory_defaults(dxl_id, baud_index, return_delay_2us)
         if protocol not in (1, 2):
             raise ValueError(f"protocol {protocol}: 1 (Protocol 1.0) or 2 (Protocol 2.0)")
@@ -292,6 +297,12 @@ class Servo:
             self.last_packet_s = now_s
             if self.hardware_error:
                 self.table[64] = 0  # cannot enable torque until reboot
+        if "torque_enable" in names and self.hand is not None:
+            if was_on and not self.torque_on:  # released: the hand takes the shaft
+                self.hand.release(now_s, self.position_ticks)
+            elif self.torque_on:  # the servo drives again: the hand lets go
+                self.hand.let_go()
+                self._reading_ticks = 0.0
         if "goal_position" in names:
             self._plan_time_based(float(self.get("goal_position")))
         self.publish(now_s)
@@ -409,6 +420,11 @@ class Servo:
                 else:
                     self.position_ticks += move
                 self.velocity_ticks_s = v
+        elif self.hand is not None and self.hand.holding:  # torque off: the hand turns it
+            shaft = self.hand.shaft_ticks(now_s, dt_s)
+            self.velocity_ticks_s = (shaft - self.position_ticks) / dt_s if dt_s > 0 else 0.0
+            self.position_ticks = shaft
+            self._reading_ticks = self.hand.reading_offset(now_s, dt_s)
         else:
             self.velocity_ticks_s = 0.0
         self.publish(now_s)
@@ -430,7 +446,7 @@ class Servo:
         """Mirror the motion state into the present-value registers."""
         t = self.table
         vel_units = round(self.velocity_ticks_s / TICKS_S_PER_VELOCITY_UNIT)
-        pos = round(self.position_ticks)
+        pos = round(self.position_ticks + self._reading_ticks)
         struct.pack_into("<ii", t, 128, vel_units, pos)
         struct.pack_into("<ii", t, 136, vel_units, round(self.get("goal_position")))
         struct.pack_into("<H", t, 120, int(now_s * 1000) % 32768)

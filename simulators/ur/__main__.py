@@ -11,6 +11,7 @@ import argparse
 import signal
 import sys
 
+from ..hand import HandSpecError
 from .controller import Controller, ControllerConfig, ControllerError, parse_q
 from .faults import FaultSpecError
 from .robot import DEFAULT_Q_RAD
@@ -22,14 +23,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--faults", default="", help="fault spec, see simulators/ur/faults.py")
     parser.add_argument("--host", default=None, help="loopback address (default: a free one)")
     parser.add_argument("--q", default=None, help="initial joint angles, 6 values in rad")
+    parser.add_argument("--hand", metavar="SPEC", default="off",
+                        help='a hand moves the arm in teach mode (for `motionpath record`): '
+                        '"on", or e.g. "noise=0.6,seed=1" (simulators/hand.py)')
     args = parser.parse_args(argv)
     try:
         q = parse_q(args.q) if args.q else tuple(DEFAULT_Q_RAD)
         controller = Controller(
-            ControllerConfig(version=args.version, faults=args.faults, host=args.host, initial_q=q)
+            ControllerConfig(version=args.version, faults=args.faults, host=args.host, initial_q=q,
+                             hand=args.hand)
         )
         host = controller.bind()
-    except (ControllerError, FaultSpecError, ValueError) as error:
+    except (ControllerError, FaultSpecError, HandSpecError, ValueError) as error:
         print(f"motionpath_simulators.ur: {error}", file=sys.stderr)
         return 2
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -12,12 +12,13 @@ offset injected into the script) and answers through ``output_int_register_0``:
 - 255 stops the script (runtime_state STOPPED), without setting the status.
 
 Command ids (``include/ur_rtde/rtde.h``): 1 moveJ, 2 moveJ_IK, 3 moveL, 4 moveL_FK,
-9 speedJ, 10 speedL, 11 servoJ, 15 speedStop, 16 servoStop, 24 servoL, 33 stopL, 34 stopJ,
-35 setWatchdog, 99 watchdog, 255 stopScript. Others are acknowledged and counted as
-unsupported. ``setWatchdog`` (35) arms the controller's RTDE watchdog on the command register
-(``rtde_set_watchdog(..., "stop")``, checked by the controller each cycle, removed with the
-program); ``kickWatchdog`` sends no command: the client writes cmd 0 (its type 99 is replaced
-by NO_CMD in ``RTDE::send``), which feeds the watchdog like any write of the register.
+9 speedJ, 10 speedL, 11 servoJ, 15 speedStop, 16 servoStop, 18 teachMode, 19 endTeachMode,
+24 servoL, 33 stopL, 34 stopJ, 35 setWatchdog, 99 watchdog, 255 stopScript. Others are
+acknowledged and counted as unsupported. ``setWatchdog`` (35) arms the controller's RTDE
+watchdog on the command register (``rtde_set_watchdog(..., "stop")``, checked by the
+controller each cycle, removed with the program); ``kickWatchdog`` sends no command: the
+client writes cmd 0 (its type 99 is replaced by NO_CMD in ``RTDE::send``), which feeds the
+watchdog like any write of the register.
 Arguments come from the input registers exactly as the script reads them: q or pose in
 double registers 0..5, speed 6, acceleration 7, servo time 8, lookahead 9, gain 10; ``async``
 in int register 1; stop decelerations in double register 0.
@@ -42,6 +43,8 @@ COMMAND_NAMES: dict[int, str] = {
     11: "servoJ",
     15: "speedStop",
     16: "servoStop",
+    18: "teachMode",
+    19: "endTeachMode",
     24: "servoL",
     33: "stopL",
     34: "stopJ",
@@ -161,6 +164,11 @@ class ControlScript:
                 robot.stop(self._float(regs, 0))
                 self._servo_pose = None
                 self._blocking = cmd in (15, 16) or self._int(regs, 1) == 0
+            elif cmd == 18:
+                robot.teach()
+                self._servo_pose = None
+            elif cmd == 19:
+                robot.end_teach()
             elif cmd == 35:
                 self.watchdog_hz = self._float(regs, 0)
                 self.watchdog_history.append(self.watchdog_hz)

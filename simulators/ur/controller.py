@@ -34,10 +34,12 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
+from ..hand import parse_hand
 from . import kinematics, rtde_wire
 from .control_script import COMMAND_NAMES, HISTORY_LIMIT, MOTION_IDS, ControlScript
 from .dashboard import GREETING, dashboard_reply
 from .faults import FaultPlan, parse_faults
+from .hand import ArmHand
 from .recipes import input_type, output_type
 from .robot import DEFAULT_Q_RAD, Robot
 
@@ -64,6 +66,7 @@ class ControllerConfig:
     faults: str = ""
     host: str | None = None
     initial_q: tuple[float, ...] = tuple(DEFAULT_Q_RAD)
+    hand: str = "off"  # a hand moving the arm in teach mode (`motionpath_simulators.hand`)
 
     def version_tuple(self) -> tuple[int, int, int, int]:
         """"5.11" -> (5, 11, 0, 0); "3.15.7.106331" -> (3, 15, 7, 106331)."""
@@ -162,6 +165,8 @@ class Controller:
         self.dt_s = 1.0 / self.rate_hz
         self.faults: FaultPlan = parse_faults(config.faults)
         self.robot = Robot(q=np.array(config.initial_q, dtype=float))
+        hand = parse_hand(config.hand)
+        self.robot.hand = None if hand is None else ArmHand(hand)
         self.host = ""
         self.script: ControlScript | None = None
         self.registers: dict[str, object] = {}

@@ -14,6 +14,9 @@ Modes (one at a time):
   (moveJ, leading axis at the given rad/s and rad/s^2) or a Cartesian line with slerped
   orientation (moveL, m/s and m/s^2 along the path; IK every cycle).
 - ``stopping`` (servoStop/speedStop/stopJ/stopL): brake to rest at the given deceleration.
+- ``teach`` (teachMode, until endTeachMode): the arm goes where it is pushed: with a ``hand``
+  (`hand.ArmHand`, ``--hand``) the joints follow the hand's script from where teach mode began;
+  without one the arm stays put. endTeachMode holds where it is.
 
 Peaks: ``peak_qd`` / ``peak_qdd`` hold, per mode, the largest joint speed (rad/s) and
 acceleration (rad/s^2) any joint reached in that mode (``trajectory`` is moveJ/moveL,
@@ -120,6 +123,10 @@ class Robot:
         self._speed_accel = 1.0
         self._speed_left_s = 0.0
         self._move: _Move | None = None
+        #: what moves the arm in teach mode (an `hand.ArmHand`), None: nobody
+        self.hand: object | None = None
+        self._teach_origin = self.q.copy()
+        self._teach_s = 0.0
         #: mode -> the largest |qd| (rad/s) / |qdd| (rad/s^2) of any joint in that mode
         self.peak_qd: dict[str, float] = {}
         self.peak_qdd: dict[str, float] = {}
@@ -187,6 +194,21 @@ class Robot:
         decel = self.accel_limit_rad_s2 if decel_rad_s2 is None else float(decel_rad_s2)
         self._brake_rad_s2 = np.minimum(np.maximum(decel, 1e-3), self.accel_limit_rad_s2)
 
+    def teach(self) -> None:
+        """teachMode: from now on the arm goes where the hand pushes it."""
+        self.mode = "teach"
+        self._move = None
+        self._teach_origin = self.q.copy()
+        self._teach_s = 0.0
+
+    def end_teach(self) -> None:
+        """endTeachMode: hold where the hand left it."""
+        if self.mode == "teach":
+            self.mode = "idle"
+            self.qd = np.zeros(6)
+            self.target_q = self.q.copy()
+            self.target_qd = np.zeros(6)
+
     def halt(self) -> None:
         """Safety stop: brake at the acceleration limit and forget every command."""
         self.stop(None)
@@ -211,6 +233,8 @@ class Robot:
             self._step_speed(dt_s)
         elif self.mode == "trajectory":
             self._step_move(dt_s)
+        elif self.mode == "teach":
+            self._step_teach(dt_s)
         else:
             self._step_brake(dt_s)
         self.qdd = (self.qd - qd_before) / dt_s
@@ -232,6 +256,17 @@ class Robot:
         )
         self._accelerate_towards(desired, self.accel_limit_rad_s2, dt_s)
         self.target_qd = desired
+
+    def _step_teach(self, dt_s: float) -> None:
+        self._teach_s += dt_s
+        if self.hand is None:
+            self.qd = np.zeros(6)
+            return
+        q_new = self.hand.q(self._teach_origin, self._teach_s)  # type: ignore[attr-defined]
+        self.qd = (q_new - self.q) / dt_s
+        self.q = q_new
+        self.target_q = q_new.copy()
+        self.target_qd = self.qd.copy()
 
     def _step_speed(self, dt_s: float) -> None:
         self._speed_left_s -= dt_s

@@ -83,6 +83,12 @@ class DfmocoDevice(SerialDevice):
     NAME = "DFMoco"
     DEFAULT_BAUD = 57600
     CAPABILITIES = Capabilities(native_rate_hz=10.0, max_rate_hz=50.0, feedback=True)
+
+    def teach_refusal(self) -> str:
+        return (
+            "DFMoco reports the steps it has counted, not where the axes are: steppers have no "
+            "encoders, so a move made by hand is not measured"
+        )
     SETTINGS = (
         "baud", "pulse_rate", "handshake_timeout_s", "stall_timeout_s", "move_timeout_s",
         "reply_timeout_s"

@@ -36,6 +36,11 @@ each reply is up to that late. On open the driver reads it where the port has on
 and the `motionpath.devices.dynamixel` logger) with the fix, and with `set_latency_timer` sets
 it to 1 ms when it can.
 
+Teaching by hand (`motionpath record`): `begin_teach` turns the torque off on every servo (a
+servo with Torque Enable 0 does not drive; Present Position follows whoever turns it) and the
+bus watchdog off; `end_teach` writes Goal Position = Present Position before Torque Enable = 1,
+so each servo holds where the hand left it instead of jumping to its last goal.
+
 `scan_bus(port)` (`motionpath devices --scan PORT`) pings at the usual baud rates in both
 protocols and returns what answers.
 """
@@ -220,6 +225,7 @@ class DynamixelDevice(ConfiguredDevice):
         self.latency_timer_ms: int | None = None  # the USB adapter's, where the port has one
         self._event: Callable[[str], None] | None = None
         self._rate_hz: float | None = None
+        self._teaching = False  # begin_teach turned the torque off
 
     @property
     def keepalive_s(self) -> float | None:  # type: ignore[override]
@@ -566,6 +572,41 @@ class DynamixelDevice(ConfiguredDevice):
             with contextlib.suppress(Exception):
                 self._port.closePort()
         self._port = None
+
+    # ----- teaching by hand (`motionpath record`) -----------------------------------------------
+
+    teach_mode = "torque off"
+
+    def begin_teach(self) -> None:
+        """Torque off on every servo (it turns freely: Present Position follows the hand), the
+        bus watchdog off meanwhile (nothing is sent to follow)."""
+        for dxl_id in self.ids:
+            if self.watchdog_units:
+                self._write(dxl_id, ADDR_WATCHDOG, 1, 0, "bus watchdog off")
+            self._write(dxl_id, ADDR_TORQUE, 1, 0, "torque off")
+        self._teaching = True
+        self._goals = self._read_goals = (None, None)  # nothing sent to follow while taught
+
+    def end_teach(self) -> np.ndarray | None:
+        """Torque back on where each servo is: Goal Position := Present Position first, so it
+        does not jump to an old goal; the bus watchdog as the device file says. Returns the
+        positions held (path units)."""
+        if not self._teaching:
+            return None
+        held = np.empty(len(self.ids))
+        lo, hi = GOAL_RANGE[self.operating_mode]
+        for i, dxl_id in enumerate(self.ids):
+            present = signed32(self._read(dxl_id, ADDR_PRESENT_VELOCITY + 4, 4, "present position"))
+            goal = min(max(present, lo), hi)
+            self._write(dxl_id, ADDR_GOAL, 4, goal, "goal position")
+            self._write(dxl_id, ADDR_TORQUE, 1, 1, "torque on")
+            held[i] = (goal - self._offset[i]) / self._scale[i]
+        if self.watchdog_units:
+            for dxl_id in self.ids:
+                self._write(dxl_id, ADDR_WATCHDOG, 1, self.watchdog_units, "bus watchdog")
+        self._teaching = False
+        self._note_packet()
+        return held
 
     # ----- helpers ------------------------------------------------------------------------------
 

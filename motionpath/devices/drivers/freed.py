@@ -156,6 +156,9 @@ class FreedDevice(ConfiguredDevice):
     def capabilities(self) -> Capabilities:
         return Capabilities(native_rate_hz=self.rate_hz, max_rate_hz=self.rate_hz, feedback=False)
 
+    def teach_refusal(self) -> str:
+        return "FreeD sends camera poses to a receiver and reads nothing back (no feedback)"
+
     def open(self) -> None:
         if not is_loopback(self.host) and not self.allow_remote:
             raise DeviceError(

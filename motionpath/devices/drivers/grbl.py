@@ -114,6 +114,12 @@ class GrblDevice(SerialDevice):
     CAPABILITIES = Capabilities(
         native_rate_hz=DEFAULT_SEGMENT_RATE_HZ, max_rate_hz=100.0, feedback=True
     )
+
+    def teach_refusal(self) -> str:
+        return (
+            "GRBL reports the steps it has counted, not where the axes are: steppers have no "
+            "encoders, so a slider pushed by hand is not measured"
+        )
     SETTINGS = (
         "baud", "mode", "axis_units", "axis_letters", "status_rate_hz", "controller_settings",
         "home", "home_timeout_s", "unlock", "machine_box", "open_timeout_s", "ack_timeout_s",

@@ -30,6 +30,9 @@ class LoopbackDevice(ConfiguredDevice):
 
     CAPABILITIES = Capabilities(native_rate_hz=None, max_rate_hz=1e6, feedback=True)
 
+    def teach_refusal(self) -> str:
+        return "the loopback device only echoes what it was sent: there is nothing to move"
+
     def __init__(self, config: DeviceConfig) -> None:
         super().__init__(config)
         s = config.settings

@@ -83,6 +83,12 @@ class MaestroDevice(SerialDevice):
     DEFAULT_BAUD = 115200
     # 0x9F for 6 channels is 15 bytes; the servos themselves update every 20 ms
     CAPABILITIES = Capabilities(native_rate_hz=50.0, max_rate_hz=500.0, feedback=True)
+
+    def teach_refusal(self) -> str:
+        return (
+            "a Maestro reports the pulse widths it drives, not where the servos are: hobby "
+            "servos send nothing back, so a move made by hand is not measured"
+        )
     SETTINGS = (
         "baud", "device_number", "speed", "acceleration", "pulse_range_us", "reply_timeout_s",
         "start"

@@ -46,6 +46,13 @@ where that fails too, the program's RTDE watchdog stops it. A stop request (Ctrl
 with ``servoStop`` (``stopJ``/``stopL`` during the approach) at `stop_deceleration` or the slowest
 axis's acceleration limit, whichever is lower.
 
+Teaching by hand (`motionpath record`): `begin_teach` sends teachMode (the arm is gravity
+compensated and goes where it is pushed: UR's teach mode, the script's teach_mode()), and the
+recorder's reads (getActualQ / getActualTCPPose, each with kickWatchdog) measure it and keep the
+RTDE watchdog fed; `end_teach` sends endTeachMode, and the arm holds where it was left. ur_rtde
+1.6.5 also has freedriveMode (per-axis freedom, controllers 5.10 on); teach mode is what every
+controller version has.
+
 Speeds and accelerations of the driver's own moves come from the axes' limits: each axis's
 device-file limit and, once `approach` has been told them, the stream's (the tighter of path and
 device; the streamer hands them over only with an approach move, so without one a tighter path
@@ -237,7 +244,7 @@ class UrDevice(ConfiguredDevice):
         self._event: Callable[[str], None] = lambda _text: None
         self._client: UrClient | None = None
         self._watchdog_set_hz = 0.0  # what the controller was told (0: none)
-        self._phase = "closed"  # closed, ready, approach, servo, stopped
+        self._phase = "closed"  # closed, ready, approach, servo, teach, stopped
         self._pending: DeviceError | None = None  # seen after a command went out: raised next
         self._last_si: np.ndarray | None = None
         self._last_quat: np.ndarray | None = None
@@ -652,6 +659,39 @@ class UrDevice(ConfiguredDevice):
             if client.gone is None:
                 self._end_client(client)
             self._stop_by_dashboard(reconnected=False)
+
+    # ----- teaching by hand (`motionpath record`) -----------------------------------------------
+
+    teach_mode = "teach mode"
+
+    def begin_teach(self) -> None:
+        """teachMode (ur_rtde's RTDEControlInterface.teachMode, the script's teach_mode()): the
+        arm is gravity compensated and goes where it is pushed; `read_positions` (getActualQ /
+        getActualTCPPose) measures it, and feeds the RTDE watchdog meanwhile."""
+        self._teach(True)
+        self._phase = "teach"
+
+    def end_teach(self) -> np.ndarray | None:
+        """endTeachMode: the arm holds where the hand left it; returns that position."""
+        if self._phase != "teach":
+            return None
+        self._teach(False)
+        self._phase = "ready"
+        return self.read_positions()
+
+    def _teach(self, on: bool) -> None:
+        client = self._connected()
+        name = "teachMode" if on else "endTeachMode"
+        try:
+            status, ok = client.teach(on)
+        except ClientRaised as exc:
+            raise DeviceError(f"ur: {name} failed: {exc}") from exc
+        self._watch(status)
+        if ok is None:
+            raise DeviceError(f"ur: {name} not sent")
+        if not ok:
+            self._why_refused(name)
+        self._event(f"ur: {name} sent")
 
     def _end_client(self, client: UrClient) -> None:
         """End the worker: its client can no longer reconnect and upload its script again."""

@@ -75,6 +75,7 @@ TIMEOUT_S = {
     "progress": 1.0,
     "stop_motion": 5.0,
     "stop_script": 5.0,
+    "teach": 5.0,
     "disconnect": 5.0,
 }
 CRASH_SIGNALS = {signal.SIGSEGV, signal.SIGABRT, signal.SIGBUS, signal.SIGFPE, signal.SIGILL}
@@ -301,6 +302,12 @@ class UrClient:
         """stopScript; True when the control interface then sees no program running."""
         return bool(self._call("stopScript", "stop_script"))
 
+    def teach(self, on: bool) -> tuple[RobotStatus, bool | None]:
+        """Status, then teachMode (`on`) or endTeachMode if a program runs on a live link;
+        (status, None) when not sent, else the call's bool."""
+        status, ok = self._call("teachMode" if on else "endTeachMode", "teach", on)
+        return RobotStatus(*status), ok
+
     def disconnect(self) -> None:
         self._call("disconnect", "disconnect")
 
@@ -480,6 +487,14 @@ class _Worker:
         c = self.control
         c.stopScript()  # returns nothing in 1.6.5
         return not c.isProgramRunning()
+
+    def op_teach(self, on: bool) -> tuple[tuple, Any]:
+        snap = self.snapshot()
+        if RobotStatus(*snap).problem(self.max_data_age_s) is not None:
+            return snap, None
+        c = self.control
+        ok = c.teachMode() if on else c.endTeachMode()
+        return snap, ok is not False
 
     def op_disconnect(self) -> None:
         for iface in (self.control, self.receive):
