@@ -99,10 +99,21 @@ class PtyDevice:
     :meth:`send` and ask the loop to close the pty by setting ``disconnect_requested``.
     """
 
+    #: receipt times (host monotonic clock, s) of the motion commands, when asked for them
+    #: (``--stamps FILE``); a subclass calls :meth:`stamp` on each one it takes
+    stamps: list[float] | None = None
+    #: when the bytes now being handled were read from the pty (set before ``on_data``)
+    rx_time_s: float = 0.0
+
     def __init__(self) -> None:
         self._output = bytearray()
         self.disconnect_requested = False
         self.start_time_s = time.monotonic()
+
+    def stamp(self) -> None:
+        """Record that a motion command arrived (at the read that brought its bytes)."""
+        if self.stamps is not None:
+            self.stamps.append(self.rx_time_s)
 
     def send(self, data: bytes) -> None:
         """Queue bytes for the client (dropping the oldest beyond 64 KiB if nobody reads)."""
@@ -223,6 +234,7 @@ def _read_master(device: PtyDevice, pty_pair: Pty, now_s: float) -> None:
         return
     if packet[0] == 0:
         if len(packet) > 1:
+            device.rx_time_s = now_s
             device.on_data(packet[1:], now_s)
     elif packet[0] & _TIOCPKT_FLUSHREAD:
         device.on_input_flush(now_s)
@@ -346,12 +358,17 @@ def run_cli(device_factory: Callable[..., PtyDevice], prog: str, argv: list[str]
 
     parser = argparse.ArgumentParser(prog=prog, description=(device_factory.__doc__ or "").strip())
     parser.add_argument("--faults", default="", help="fault spec, e.g. 'dropbytes=0.01,seed=1'")
+    parser.add_argument("--stamps", metavar="FILE", default=None,
+                        help="at exit, write the receipt time of every motion command to FILE "
+                        "(one per line, seconds on the host's monotonic clock)")
     args = parser.parse_args(argv)
     try:
         device = device_factory(faults=args.faults)
     except ValueError as error:
         print(f"{prog}: {error}", file=sys.stderr)
         return 2
+    if args.stamps:
+        device.stamps = []
     stop_requested: list[bool] = []
 
     def _on_signal(signum: int, frame: object) -> None:
@@ -366,4 +383,13 @@ def run_cli(device_factory: Callable[..., PtyDevice], prog: str, argv: list[str]
         serve_pty(device, pty_pair, should_stop=lambda: bool(stop_requested))
     finally:
         pty_pair.close()
+        if args.stamps:
+            write_stamps(args.stamps, device.stamps or [])
     return 0
+
+
+def write_stamps(path: str, stamps: list[float]) -> None:
+    """Receipt times, one per line (``# motion command receipt times`` first)."""
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("# motion command receipt times, s on the host's monotonic clock\n")
+        f.writelines(f"{t:.9f}\n" for t in stamps)

@@ -73,10 +73,14 @@ def test_slerp_rotation_is_c0_and_limit_exceeded_exit_1(tmp_path):
     bad = [r for r in doc["limits"] if not r["ok"]]
     assert [(r["channel"], r["kind"]) for r in bad] == [
         ("head", "angular_velocity"),
-        ("head", "angular_acceleration"),  # slerp's velocity step at a key, times the rate
+        ("head", "angular_acceleration"),  # slerp's velocity step at a key: unbounded
     ]
     jump = max(k["jumps"]["angular_velocity"] for k in doc["rotations"])
-    assert bad[1]["value"] >= jump * doc["rate_hz"] * (1 - 1e-9)
+    assert bad[1]["value"] is None and bad[1]["step_kind"] == "angular_velocity"
+    assert bad[1]["step"] == pytest.approx(jump, rel=1e-9)  # keyframe timing: u' = 1
+    text = run("check", f).stdout
+    assert "head angular velocity step +" in text
+    assert "angular acceleration there is unbounded" in text
 
 
 @pytest.mark.slow  # renders whole figures: the slow run

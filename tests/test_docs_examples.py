@@ -69,6 +69,13 @@ def test_each_yaml_example_is_a_whole_file_that_loads_and_checks(block, tmp_path
         parse_device_file(text, str(f))
         assert main_cli("check", f)[0] == 0
         return
+    if re.search(r"^devices:", text, re.M):  # a rig file: each device checked by its driver
+        from motionpath.devices.session import check_device
+        from motionpath.io.rigfile import parse_rig_file
+
+        for member in parse_rig_file(text, str(f)).members:
+            check_device(member.config)
+        return
     status, _, err = main_cli("check", f)
     assert status in (0, 1), f"{doc.name}:{line}: {err}"  # 1: a limit exceeded on purpose
 

@@ -106,8 +106,8 @@ def test_chan_export_of_a_rotation_group_is_nuke_zxy(tmp_path):
     from motionpath.interop.tables import FrameSampler
     from motionpath.orientation import matrix_from_quat
 
-    out = tmp_path / "tool.chan"
-    ok("export", QUAT_TOOL, "--format", "chan", "--fps", 24, "-o", out)
+    out = tmp_path / "tool.chan"  # --up y: the path's axes are Nuke's (no frame conversion)
+    ok("export", QUAT_TOOL, "--format", "chan", "--fps", 24, "--up", "y", "-o", out)
     rows = np.loadtxt(out)
     assert rows.shape == (97, 7)
     path = load_path(QUAT_TOOL)

@@ -504,17 +504,18 @@ def test_bad_gltf_files(tmp_path, name, change, message):
     assert out.read_text() == "untouched"
 
 
-def test_animated_parent_and_non_uniform_scale_are_refused(tmp_path):
+def test_non_uniform_scale_above_the_node_is_refused(tmp_path):
+    """Static or animated parent (animated parents are composed: tests/test_gltf_parents.py)."""
     tr = tracks("LINEAR")
     src = write_gltf(tmp_path / "p.gltf", tr, parent={"scale": [1, 2, 1]})
     assert "non-uniformly" in fails("import", src, "-o", tmp_path / "o.yaml")
-    doc = json.loads(write_gltf(tmp_path / "q.gltf", tr, parent={}).read_text())
+    doc = json.loads(write_gltf(tmp_path / "q.gltf", tr, parent={"scale": [1, 2, 1]}).read_text())
     doc["animations"][0]["channels"].append(
         {"sampler": 0, "target": {"node": 1, "path": "translation"}}
     )
     (tmp_path / "q.gltf").write_text(json.dumps(doc))
     err = fails("import", tmp_path / "q.gltf", "--node", "cam", "-o", tmp_path / "o.yaml")
-    assert "parent 'rig' of the node is animated" in err
+    assert "q.gltf: nodes[1]" in err and "non-uniformly" in err, err
     assert not (tmp_path / "o.yaml").exists()
 
 

@@ -20,7 +20,9 @@ from tests.helpers import REPO
 
 STDLIB = set(sys.stdlib_module_names) | {"__future__"}
 CORE = ("errors", "units", "model")
-NUMERICS = (*CORE, "splines", "sampling", "orientation", "curves", "timing", "checks")
+NUMERICS = (
+    *CORE, "splines", "sampling", "orientation", "kinematics", "curves", "timing", "checks"
+)
 #: room -> (rooms of motionpath it may import, third-party packages it may import)
 ROOMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "errors": ((), ()),
@@ -32,11 +34,16 @@ ROOMS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "orientation": ((*CORE, "splines", "sampling"), ("numpy",)),
     # rig models: camera poses <-> joints (docs/kinematics.md)
     "kinematics": ((*CORE, "splines", "orientation"), ("numpy",)),
-    "curves": ((*CORE, "splines", "sampling", "orientation"), ("numpy",)),
+    # a `space: world` path's joint channels are the rig's IK (curves/rig_curve.py)
+    "curves": ((*CORE, "splines", "sampling", "orientation", "kinematics"), ("numpy",)),
     "timing": ((*CORE, "splines", "sampling", "orientation", "curves"), ("numpy",)),
     "checks": (NUMERICS, ("numpy",)),
     # io knows the drivers' names (motionpath.devices.registry) to validate `driver:` at its line
-    "io": ((*CORE, "splines", "orientation", "devices.registry"), ("numpy", "yaml", "pygltflib")),
+    # io builds a `rig:` section's kinematics model (io/rigsection.py) to refuse it at its line
+    "io": (
+        (*CORE, "splines", "orientation", "kinematics", "devices.registry"),
+        ("numpy", "yaml", "pygltflib"),
+    ),
     # interop evaluates a path (curves, time laws) into what io's interchange formats write
     "interop": ((*NUMERICS, "io"), ("numpy",)),
     # fitting turns a take into a path file and verifies it as io reads path files

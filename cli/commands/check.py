@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     path, rate, limits, ok = report.path, report.rate_hz, list(report.limits), report.ok
     knots, groups, oriented = report.knots, report.groups, report.oriented
     rot_knots, jumps, timed = report.rotation_knots, report.stream_jumps, report.timed
+    rebuilt = oriented.reconstruction(rate)  # a `space: world` path: FK(IK(pose)) on the samples
+    ok = ok and (rebuilt is None or rebuilt.ok)
     if args.json:
         doc = {
             "ok": ok,
@@ -80,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
         }
         if report.curves.fits:
             doc["bezier"] = bezier_representation(report.curves)
+        if rebuilt is not None:
+            doc["reconstruction"] = rebuilt.as_dict()
         if jumps is not None:
             doc["timing"] = {"mode": timed.mode, "interval_s": list(timed.interval)}
             doc["stream_jumps"] = [j.as_dict() for j in jumps]
@@ -94,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
             text = _with_timing(text, timed, jumps, path)
         if report.curves.fits:
             text = _with_bezier(text, report.curves)
+        if rebuilt is not None:
+            text = _with_reconstruction(text, rebuilt)
         if report.device is not None:
             text = text.replace(
                 f"checked at {rate:g} Hz",
@@ -126,6 +132,25 @@ def _with_ends(text: str, ends, path) -> str:
     marker = "limits (worst case of each)"
     i = text.index(marker)
     return text[:i] + "\n".join(head) + "\n\n" + text[i:]
+
+
+def _with_reconstruction(text: str, r) -> str:
+    """Insert the rig's round trip (FK of the produced joints vs the requested camera pose)
+    before the limits section, and its verdict after the limits' when it fails."""
+    head = [
+        f"rig reconstruction (FK of the joints against the requested camera pose, on the "
+        f"{plural(r.samples, 'sample')})",
+        f"  {r.rig}: position error {r.position_error:.3g} {r.unit} at t={r.position_time_s:.4f}"
+        f" s, angle error {r.angle_error_deg:.3g} deg at t={r.angle_time_s:.4f} s  "
+        f"{'ok' if r.ok else 'EXCEEDED'} (tolerance {r.tolerance:g} {r.unit}, "
+        f"{r.angle_tolerance_deg:g} deg)",
+    ]
+    marker = "limits (worst case of each)"
+    i = text.index(marker)
+    text = text[:i] + "\n".join(head) + "\n\n" + text[i:]
+    if not r.ok:
+        text = text.replace("result: within limits", "result: RIG MISSES THE CAMERA POSE")
+    return text
 
 
 def bezier_representation(curves) -> list[dict]:
@@ -286,7 +311,8 @@ def render_text(file, path, rate, knots, groups, limits, ok, oriented=None, rot_
     if oriented is not None and not oriented.empty:
         out.append(
             "  (look-at channels and rotations: worst case on the samples at the check rate; "
-            "an angular velocity jump at a key counts as |jump| * rate)"
+            "a step of angular velocity at a key is refused where an angular acceleration "
+            "limit is set)"
         )
     out.append("")
     out.append("result: within limits" if ok else "result: LIMITS EXCEEDED")

@@ -12,9 +12,11 @@ from motionpath_cli.commands._common import (
     positive_float,
 )
 
-FORMATS = ("chan", "dragonframe", "gltf", "glb")
+FORMATS = ("chan", "dragonframe", "gltf", "glb", "csv")
 #: Output extensions that name a format.
-EXTENSIONS = {".chan": "chan", ".gltf": "gltf", ".glb": "glb", ".txt": "dragonframe"}
+EXTENSIONS = {
+    ".chan": "chan", ".gltf": "gltf", ".glb": "glb", ".txt": "dragonframe", ".csv": "csv"
+}  # fmt: skip
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,7 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  motionpath export configs/virtual-camera.yaml --format chan --fps 24 -o move.chan\n"
         "  motionpath export configs/slider-pan-tilt.yaml --format dragonframe --fps 24 "
         "-o move.txt\n"
-        "  motionpath export configs/virtual-camera.yaml -o move.gltf",
+        "  motionpath export configs/virtual-camera.yaml -o move.gltf\n"
+        "  motionpath export configs/jib-move.yaml --world -o camera.csv\n"
+        "  motionpath export configs/slider-head-orbit.yaml --world --log slider-run.csv "
+        "-o measured.csv",
     )
     add_path_argument(p)
     completes(p.add_argument("-o", "--output", metavar="OUT", required=True, help="output file"))
@@ -60,14 +65,31 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="gltf: samples per second where a rotation must be resampled (default 100)",
     )
     p.add_argument(
+        "--world",
+        action="store_true",
+        help="a `space: world` path (its `rig:`): the camera pose its joints play, by forward "
+        "kinematics, as CSV (t, x, y, z, qx, qy, qz, qw, pan, tilt, roll); at --rate (default: "
+        "the path's rate) or, with --log, of a stream log's measured joints",
+    )
+    completes(
+        p.add_argument(
+            "--log",
+            metavar="RUN.csv",
+            help="with --world: the stream log (`stream --log`) whose measured joints to play "
+            "through FILE's rig (adds a `sample` column)",
+        )
+    )
+    p.add_argument(
         "--up",
         choices=("y", "z"),
-        help="gltf: the path's up axis (default: its `frame:`, else z; converted to glTF's Y up)",
+        help="gltf, chan: the path's up axis (default: its `frame:`, else z; converted to "
+        "glTF's and Nuke's Y up)",
     )
     p.add_argument(
         "--units",
         metavar="UNIT",
-        help="gltf: the path's length unit (m, cm, mm, in, ft; default: its `frame:`, else m)",
+        help="gltf: the path's length unit (m, cm, mm, in, ft; default: its `frame:`, else m); "
+        "chan: the unit the .chan's lengths are written in (default: the path's `frame:` units)",
     )
     p.set_defaults(run=run)
 
@@ -109,6 +131,10 @@ def run(args: argparse.Namespace) -> int:
     from motionpath_cli.output import atomic_output
 
     fmt = format_of(args.output, args.format, EXTENSIONS)
+    if args.world or args.log:
+        return _world(args, fmt)
+    if fmt == "csv":
+        raise InputError("CSV is what `export --world` writes; give --world (a `rig:` path)")
     path = load_path_file(args)
     if fmt in ("gltf", "glb"):
         from motionpath.interop.gltf_export import export_gltf
@@ -138,10 +164,14 @@ def run(args: argparse.Namespace) -> int:
 
         euler_sequence(args.rotation_order)
         cols = camera_columns(path, args.position, args.rotation, args.vfov)
-        frames, values = chan_table(path, rate, cols, args.rotation_order)
+        frames, values = chan_table(
+            path, rate, cols, args.rotation_order, up=args.up, chan_units=args.units
+        )
         with atomic_output(args.output, inputs=[args.file]) as out:
             write_chan(out, frames, values)
-        what = cols.describe()
+        up = args.up or (path.frame.up if path.frame else "z")
+        units = args.units or (path.frame.units if path.frame else "m")
+        what = f"{cols.describe()}; {up.upper()} up -> Nuke's Y up, lengths in {units}"
     else:
         from motionpath.interop.tables import raw_move_table
         from motionpath.io.dragonframe import write_raw_move
@@ -155,6 +185,57 @@ def run(args: argparse.Namespace) -> int:
         f"motionpath: {args.output}: {plural(frames.size, 'frame')} "
         f"({frames[0]:g}..{frames[-1]:g} at "
         f"{fps:g} fps), {what}",
+        file=sys.stderr,
+    )
+    return 0
+
+
+def _world(args: argparse.Namespace, fmt: str) -> int:
+    """`export --world`: FK of the path's joints (or of a stream log's measured joints)."""
+    import sys
+
+    import numpy as np
+
+    from motionpath.checks.preflight import resolve_rate
+    from motionpath.errors import InputError
+    from motionpath.interop.world import (
+        WORLD_COLUMNS,
+        log_world_table,
+        path_world_table,
+        world_rig,
+    )
+    from motionpath_cli.commands._common import load_path_file
+    from motionpath_cli.output import atomic_output, write_csv
+
+    if not args.world:
+        raise InputError("--log goes with --world (the camera pose of a log's measured joints)")
+    if fmt != "csv":
+        raise InputError(f"--world writes CSV (-o FILE.csv), not {fmt}")
+    path = load_path_file(args)
+    world_rig(path)
+    if args.log:
+        from motionpath.devices.log import read_log
+
+        log = read_log(args.log)
+        time_s, sample, values = log.measured
+        if time_s.size == 0:
+            raise InputError(f"{args.log}: the log has no measured rows (`meas`) to play")
+        table = log_world_table(path, log.channels, time_s, values)
+        table = np.hstack([table[:, :1], sample[:, None].astype(float), table[:, 1:]])
+        names = [WORLD_COLUMNS[0], "sample", *WORLD_COLUMNS[1:]]
+        what = f"{plural(time_s.size, 'measured row')} of {args.log}"
+        inputs = [args.file, args.log]
+    else:
+        rate = resolve_rate(path, rate_hz=args.rate)
+        table = path_world_table(path, rate)
+        names = list(WORLD_COLUMNS)
+        what = f"{plural(table.shape[0], 'sample')} at {rate:g} Hz"
+        inputs = [args.file]
+    with atomic_output(args.output, inputs=inputs) as out:
+        write_csv(out, names, [table])
+    print(
+        f"motionpath: {args.output}: the camera pose of the {path.rig.kinematics.describe()} "
+        f"(forward kinematics), {what}",
         file=sys.stderr,
     )
     return 0

@@ -50,18 +50,24 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="chan: the order of rx, ry, rz (recorded in the file; default ZXY, Nuke's)",
     )
     p.add_argument("--node", metavar="NAME", help="gltf: the node (default: the animated camera)")
-    p.add_argument("--animation", metavar="NAME", help="gltf: the animation (name or index)")
+    p.add_argument(
+        "--animation",
+        metavar="NAME",
+        help="gltf: the animation (name or index), or several comma-separated played together "
+        "(Blender writes one per object: --animation Rig,Camera)",
+    )
     p.add_argument(
         "--up",
         choices=("y", "z"),
-        default="z",
-        help="gltf: the path's up axis (default z: Blender's and our camera heads'; glTF is y)",
+        help="the path's up axis: gltf default z (Blender's and our camera heads'; glTF is "
+        "y); chan default y (Nuke's axes and rx, ry, rz kept; z turns them into a rotation group)",
     )
     p.add_argument(
         "--units",
         default="m",
         metavar="UNIT",
-        help="gltf: the path's length unit (m, cm, mm, in, ft; default m as glTF)",
+        help="gltf: the path's length unit (m, cm, mm, in, ft; default m as glTF); chan: the "
+        "unit of the .chan's lengths (default m), written as the path's `frame:`",
     )
     p.add_argument("--name", help="the path's `name:` (default: the source file)")
     p.set_defaults(run=run)
@@ -92,7 +98,14 @@ def run(args: argparse.Namespace) -> int:
         if rate is None:
             raise InputError("a .chan counts frames: give --fps (the rate they play at)")
         doc = chan_path_text(
-            args.file, rate, args.interpolation, args.rotation_order, args.every, args.name
+            args.file,
+            rate,
+            args.interpolation,
+            args.rotation_order,
+            args.every,
+            args.name,
+            up=args.up or "y",
+            units=args.units,
         )
     elif fmt == "csv":
         from motionpath.io.csvimport import csv_path_text
@@ -105,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
             args.file,
             node=args.node,
             animation=args.animation,
-            up=args.up,
+            up=args.up or "z",
             units=args.units,
             name=args.name,
             fps=args.fps,
@@ -118,6 +131,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"the path file made from {args.file} would be invalid: {exc}") from exc
     with atomic_output(args.output, inputs=[args.file]) as out:
         out.write(text)
+    for note in doc.notes or []:
+        print(f"motionpath: {args.file}: {note}", file=sys.stderr)
     lo, hi = path.interval
     print(
         f"motionpath: {target}: {plural(len(path.keyframe_time_s), 'keyframe')}, {lo:g}..{hi:g} s, "

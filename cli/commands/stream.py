@@ -33,11 +33,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         " --log run.csv\n"
         "  motionpath stream configs/pan-tilt-head.yaml --device configs/devices/sim-pan-tilt.yaml"
         " --dry-run\n"
+        "  motionpath stream configs/slider-head-focus.yaml"
+        " --rig configs/rigs/slider-head-focus.yaml --dry-run\n"
         "on your own rig, a device file with its driver, and the port named there or here:\n"
         "  --port /dev/ttyUSB0, --port dynamixel:///dev/ttyUSB0?baud=1000000 (docs/devices.md)",
     )
     add_path_argument(p)
-    completes(p.add_argument("--device", required=True, metavar="DEVICE.yaml", help="device file"))
+    completes(p.add_argument("--device", metavar="DEVICE.yaml", help="device file"))
+    completes(
+        p.add_argument(
+            "--rig",
+            metavar="RIG.yaml",
+            help="instead of --device: a rig file, several devices playing the move in lockstep "
+            "(one clock, one pre-flight, one stop; docs/devices.md)",
+        )
+    )
     p.add_argument(
         "--rate",
         type=positive_float,
@@ -54,7 +64,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="do everything but move: check, plan the approach, pace (without waiting) and log, "
         "against an in-memory loopback device",
     )
-    p.add_argument("--faults", help="with port sim:NAME: the simulator's fault spec")
+    p.add_argument("--faults", action="append",
+                   help="with port sim:NAME: the simulator's fault spec; with --rig: "
+                   "DEVICE:SPEC, once per device")  # fmt: skip
     p.add_argument(
         "--realtime",
         action="store_true",
@@ -113,6 +125,12 @@ def run(args: argparse.Namespace) -> int:
     from motionpath_cli.status import ExitStatus
 
     path = load_path_file(args)
+    if (args.device is None) == (args.rig is None):
+        raise InputError("give --device DEVICE.yaml or --rig RIG.yaml (one of them)")
+    if args.rig:
+        from motionpath_cli.commands.stream_rig import run_rig
+
+        return run_rig(args, path, StatusLine(enabled=False if args.quiet or args.frames else None))
     config = load_device_file(args.device)
     if args.port:
         config = dataclasses.replace(config, port=args.port)
@@ -123,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         done = stream_path(
             path, config, rate_hz=args.rate, law=law_of(args), dry_run=args.dry_run,
-            log_path=args.log, log_meta=meta, faults=args.faults, on_status=status,
+            log_path=args.log, log_meta=meta, faults=",".join(args.faults or ()) or None,
+            on_status=status,
             notify=lambda text: print(text, file=sys.stderr), frames=args.frames,
             from_frame=args.from_frame, frame_hook=args.frame_hook,
             realtime=_realtime_option(args),

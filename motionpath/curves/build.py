@@ -124,7 +124,9 @@ def bezier_fit_of(channel: Channel, path: Path) -> BezierFit | None:
     k = channel.keys
     if channel.interpolation.type != "bezier" or k.time_s.size < 2:
         return None
-    return fit_bezier(k.time_s, k.values, channel.handles, path.fps or 1.0)
+    return fit_bezier(
+        k.time_s, k.values, channel.handles, path.fps or 1.0, channel.interpolation.smoothing
+    )
 
 
 def build_curves(path: Path) -> PathCurves:

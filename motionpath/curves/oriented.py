@@ -11,8 +11,8 @@ themselves or a retimed curve) and adds, after the channels' columns:
   `degrees` is true, else rad/s, rad/s^2).
 
 Limits (`limit_reports`) are taken on the samples at rate_hz (dense, like every retimed
-check), plus, for angular acceleration, the jump of the angular velocity at a key times the
-rate (a slerp's step happens within one sample period). Continuity (`rotation_knots`) is the
+check); a step of the angular velocity at a key (a slerp's corner) is refused where an angular
+acceleration limit is set, whatever the rate. Continuity (`rotation_knots`) is the
 class of each rotation at each key in keyframe time: C0 when its angular velocity jumps, C1
 when only its angular acceleration does, C2 where both are measured continuous.
 """
@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motionpath.curves.rig_curve import Reconstruction, RigCurve
 from motionpath.model.limits import ROTATION_KINDS, LimitReport, within
 from motionpath.model.record import DictRecord
 from motionpath.orientation.lookat_curve import LookAtCurve
@@ -43,6 +44,14 @@ class OrientedCurve:
         self.rotations: tuple[RotationCurve, ...] = curves.rotations
         self.look_at = tuple(LookAtCurve(s, curves, self.timed) for s in path.look_at)
         self.produced = tuple(p for s in path.look_at for p in s.produced)
+        # a `space: world` path: its rig's joints are produced channels too (rig_curve.py)
+        self.rig: RigCurve | None = None
+        world = getattr(path, "rig", None)
+        if world is not None:
+            by_name = {r.name: r for r in self.rotations}
+            rotation = by_name.get(world.orientation) if world.orientation else None
+            self.rig = RigCurve(world, curves, self.timed, rotation)
+            self.produced += world.produced
 
     @property
     def interval(self) -> tuple[float, float]:
@@ -65,9 +74,17 @@ class OrientedCurve:
     def evaluate_produced(self, time_s: np.ndarray, nu: int = 0) -> np.ndarray:
         """The nu-th derivative of the produced channels (N, P)."""
         t = np.atleast_1d(np.asarray(time_s, dtype=float))
-        if not self.look_at:
-            return np.zeros((t.size, 0))
-        return np.hstack([c.evaluate(t, nu) for c in self.look_at])
+        parts = [c.evaluate(t, nu) for c in self.look_at]
+        if self.rig is not None:
+            parts.append(self.rig.evaluate(t, nu))
+        return np.hstack(parts) if parts else np.zeros((t.size, 0))
+
+    def reconstruction(self, rate_hz: float) -> Reconstruction | None:
+        """A world-space path's FK(IK(pose)) against its poses on the samples at rate_hz (None
+        without a `rig:`)."""
+        if self.rig is None:
+            return None
+        return self.rig.reconstruction(sample_times(self.interval, rate_hz))
 
     def rotation_values(self, time_s: np.ndarray, order: int = 0) -> list[np.ndarray]:
         """Per group: [output (N, width)] + [omega (N, 3), alpha (N, 3)] when order >= 1, in the
@@ -114,8 +131,10 @@ class OrientedCurve:
 
     def rotation_limit_reports(self, rate_hz: float, chunk: int = 50_000) -> list[LimitReport]:
         """Angular velocity and acceleration limits of the rotation groups (magnitudes), worst
-        case on the samples at rate_hz, plus for acceleration the angular velocity's jump at a
-        key times the rate. (Produced channels are checked like channels, by the pre-flight.)"""
+        case on the samples at rate_hz; a step of the angular velocity at a key (a C0 rotation,
+        a slerp's corner) is refused where an angular acceleration limit is set, whatever the
+        rate (`LimitReport.step`). (Produced channels are checked like channels, by the
+        pre-flight.)"""
         wanted = [
             (j, r, kind)
             for j, r in enumerate(self.rotations)
@@ -137,25 +156,29 @@ class OrientedCurve:
         for _, r, kind in wanted:
             limit = getattr(r.group.limits, kind)
             value, time_s = best[(r.name, kind, "max")]
+            step, key = 0.0, None
             if kind == "angular_acceleration":
-                jt, jump = self._worst_velocity_jump(r)
-                if jump * rate_hz > value:
-                    value, time_s = jump * rate_hz, jt
-            ok = within(kind, limit, value)
-            reports.append(LimitReport(r.name, kind, limit, value, time_s, ok, r.group.unit))
+                jt, jump, key = self._worst_velocity_step(r)
+                if jump > 0:  # a step of angular velocity: unbounded, whatever the rate
+                    step, value, time_s = jump, np.inf, jt
+            ok = not step and within(kind, limit, value)
+            reports.append(LimitReport(r.name, kind, limit, value, time_s, ok, r.group.unit,
+                                       step=step, key=key if step else None))  # fmt: skip
         return reports
 
-    def _worst_velocity_jump(self, r: RotationCurve) -> tuple[float, float]:
-        """(time, |omega jump|) in the group's unit/s at the worst key, under the time law."""
-        knots = rotation_knots_of(r, self.curves.path)
+    def _worst_velocity_step(self, r: RotationCurve) -> tuple[float, float, int | None]:
+        """(time, |omega jump|, key) in the group's unit/s at the worst key where the angular
+        velocity steps (class C0) under the time law (a law at rest there passes it); 0 when
+        it steps nowhere."""
+        knots = [k for k in rotation_knots_of(r, self.curves.path) if k.cls == "C0"]
         if not knots:
-            return 0.0, 0.0
+            return 0.0, 0.0, None
         u = np.array([k.time_s for k in knots])
         t = np.clip(self.timed.time_at(u), *self.interval)
         _, law = self.timed.time_law(t, 1)
         jumps = np.array([k.jumps["angular_velocity"] for k in knots]) * np.abs(law[1])
         i = int(np.argmax(jumps))
-        return float(t[i]), float(jumps[i])
+        return float(t[i]), float(jumps[i]), knots[i].keyframe
 
 
 def _keep(best: dict, key, value: float, time_s: float, tag: str) -> None:

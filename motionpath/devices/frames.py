@@ -135,6 +135,10 @@ class _OperatorStop(Exception):
     """The operator asked to stop at a frame prompt."""
 
 
+#: what the operator hook raises on "q" (a rig's frame runner stops on it too)
+OperatorStop = _OperatorStop
+
+
 def check_settle_speeds(device: Device, limits: list[AxisLimits]) -> None:
     """Refuse a device that moves itself between frames faster than the velocity limits."""
     speeds = device.settle_speeds() if device.settles_itself else None

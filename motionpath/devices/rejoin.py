@@ -125,3 +125,73 @@ def _within(goals: np.ndarray, limits: list[AxisLimits], period_s: float) -> boo
             if bound is not None and d[:, c].max(initial=0.0) > bound * (1 + _REL_TOL):
                 return False
     return True
+
+
+@dataclass(frozen=True)
+class TimelineRejoin:
+    """The rest of a move for each of several devices after one stall: per device its rows
+    (M, C), their times (M,) after the restart, s (M,) their path positions in samples, and
+    how many are the ramp; `ramp_s` the common ramp's length, `behind_s` how much later than
+    planned the rest runs besides the stall (ramp_s / 2)."""
+
+    rows: list[np.ndarray]
+    times_s: list[np.ndarray]
+    s: list[np.ndarray]
+    ramp_rows: list[int]
+    ramp_s: float
+    behind_s: float
+
+
+def _ramp_advance(t: np.ndarray, ramp_s: float) -> np.ndarray:
+    """Path seconds advanced by time t (>= 0) after the restart: the rate is the smootherstep
+    of t / ramp_s (its integral ramp_s (2.5u^4 - 3u^5 + u^6)), then 1."""
+    u = np.clip(t / ramp_s, 0.0, 1.0)
+    return ramp_s * u**4 * (2.5 + u * (u - 3.0)) + np.maximum(t - ramp_s, 0.0)
+
+
+def plan_timeline_rejoin(
+    samples: list[np.ndarray],
+    held_s: list[float],
+    limits: list[list[AxisLimits]],
+    periods_s: list[float],
+    held: list[np.ndarray] | None = None,
+) -> TimelineRejoin:
+    """Several devices on one timeline, each at rest on its held goal (`held`, else the path
+    at `held_s`, in its samples (N_i, C_i) spaced periods_s[i]): one ramp of the path time from
+    rest (the smootherstep rate of `plan_rejoin`, common to all so they stay in lockstep), each
+    device's goals at its own deadlines on the Catmull-Rom curve through its samples. The
+    shortest ramp whose goals, from rest, keep every device's limits as finite differences at
+    its period, or `RejoinError`."""
+    n_dev = len(samples)
+    held = held or [None] * n_dev
+    ramp_s = 3.0 * max(periods_s)
+    while ramp_s <= MAX_RAMP_S:
+        out: list[tuple] = []
+        for i in range(n_dev):
+            pos, period = samples[i], periods_s[i]
+            last = pos.shape[0] - 1
+            start = float(held_s[i])
+            remaining_s = (last - start) * period
+            # this device's deadlines until the path time reaches its last sample
+            span = ramp_s + max(remaining_s - ramp_s / 2, 0.0)
+            t = np.arange(1, int(np.ceil(span / period - 1e-9)) + 1) * period
+            s = np.minimum(start + _ramp_advance(t, ramp_s) / period, last)
+            if s.size == 0 or s[-1] < last:
+                t, s = np.append(t, t[-1] + period if t.size else period), np.append(s, last)
+            rows = _catmull_rom(pos, s)
+            rest = pos[[min(int(round(start)), last)]] if held[i] is None else held[i][None]
+            ramp = int(np.searchsorted(t, ramp_s, side="left")) + 1
+            check = np.vstack([np.repeat(rest, 3, axis=0), rows])  # every goal it will get
+            if not _within(check, limits[i], period):
+                break
+            out.append((rows, t, s, min(ramp, s.size)))
+        else:
+            return TimelineRejoin(
+                [o[0] for o in out], [o[1] for o in out], [o[2] for o in out],
+                [o[3] for o in out], ramp_s, ramp_s / 2,
+            )  # fmt: skip
+        ramp_s *= 1.5
+    raise RejoinError(
+        f"no ramp of up to {MAX_RAMP_S:g} s brings the devices back onto the path from where "
+        "they stopped within their limits: they stay stopped there"
+    )

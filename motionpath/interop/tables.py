@@ -21,9 +21,15 @@ from motionpath.curves.build import build_curves
 from motionpath.curves.oriented import OrientedCurve
 from motionpath.errors import InputError
 from motionpath.io.frametable import FrameRate
+from motionpath.io.gltf import Z_UP, metres_per
 from motionpath.io.nukechan import NUKE_DEFAULT_ORDER, euler_sequence
 from motionpath.model.path import Path
-from motionpath.orientation import euler_from_quat
+from motionpath.orientation import (
+    euler_from_quat,
+    matrix_from_quat,
+    quat_from_euler,
+    quat_from_matrix,
+)
 from motionpath.timing.laws import timed_curve
 
 
@@ -143,29 +149,74 @@ def frame_times(sampler: FrameSampler, rate: FrameRate) -> tuple[np.ndarray, np.
     return frames, t
 
 
+def nuke_from_path(up: str) -> np.ndarray:
+    """The matrix W^-1 (3, 3) taking the path's axes to Nuke's (Y up, right-handed, a camera
+    looking down its local -Z with +Y up): Z up -> the inverse of the glTF import's
+    (x, y, z) -> (x, -z, y), i.e. (x, y, z)_path -> (x, z, -y)_nuke; Y up -> the identity.
+    Rotations map as R_nuke = W^-1 R_path W, so a Z-up path's camera (looking along +Y, +Z up)
+    is Nuke's camera looking down -Z, +Y up (docs/interop.md)."""
+    if up not in ("y", "z"):
+        raise InputError(f"--up must be y or z, got {up!r}")
+    return Z_UP.T.copy() if up == "z" else np.eye(3)
+
+
+def chan_angles(seq: str, quats: np.ndarray) -> np.ndarray:
+    """Nuke's rx, ry, rz (N, 3) in degrees of quaternions (N, 4), rotation order `seq`
+    (extrinsic, `euler_sequence`), unwrapped along the rows (no 360 degree jumps)."""
+    angles = euler_from_quat(seq, quats, degrees=True)  # in the order of seq
+    angles = np.unwrap(angles, axis=0, period=360.0)
+    rot = np.empty_like(angles)
+    for j, axis in enumerate(seq):
+        rot[:, "xyz".index(axis)] = angles[:, j]
+    return rot
+
+
+def chan_quats(seq: str, rxyz_deg: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) of Nuke's rx, ry, rz (N, 3, degrees) in rotation order `seq`."""
+    a = np.asarray(rxyz_deg, dtype=float)
+    return quat_from_euler(seq, a[:, ["xyz".index(axis) for axis in seq]], degrees=True)
+
+
 def chan_table(
     path: Path,
     rate: FrameRate,
     columns: CameraColumns,
     rotation_order: str = NUKE_DEFAULT_ORDER,
+    up: str | None = None,
+    units: str | None = None,
+    chan_units: str | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(frames (N,), values (N, 6 or 7)) of the .chan of `path` at every whole frame."""
+    """(frames (N,), values (N, 6 or 7)) of the .chan of `path` at every whole frame, in
+    Nuke's frame: Y up, lengths in `chan_units`. The path's frame is `up` and `units` (default:
+    its `frame:`, else z and m, as the glTF export's); `chan_units` defaults to the path's
+    units (Nuke has no unit of its own: 1 is whatever the scene says)."""
     seq = euler_sequence(rotation_order)
+    up = up or (path.frame.up if path.frame else "z")
+    units = units or (path.frame.units if path.frame else "m")
+    to_nuke = nuke_from_path(up)
+    scale = metres_per(units) / metres_per(chan_units or units)
     sampler = FrameSampler(path, rate.fps)
     frames, t = frame_times(sampler, rate)
     values = sampler.channels(t)
     pos = values[:, [path.index_of(n) for n in columns.position]]
+    if up != "y":
+        pos = pos @ to_nuke.T
+    if scale != 1.0:
+        pos = pos * scale
+    q = None
     if columns.rotation_group is not None:
         q = sampler.quats(columns.rotation_group, t)
-        angles = euler_from_quat(seq, q, degrees=True)  # in the order of seq
-        angles = np.unwrap(angles, axis=0, period=360.0)
-        rot = np.empty_like(angles)
-        for j, axis in enumerate(seq):
-            rot[:, "xyz".index(axis)] = angles[:, j]
     elif columns.rotation_channels is not None:
         rot = values[:, [path.index_of(n) for n in columns.rotation_channels]]
+        if up != "y":  # Nuke angles about the path's axes: turn them into Nuke's
+            q = chan_quats(seq, rot)
     else:
         rot = np.zeros((t.size, 3))
+    if q is not None:
+        if up != "y":
+            m = to_nuke @ matrix_from_quat(q) @ to_nuke.T
+            q = quat_from_matrix(m)
+        rot = chan_angles(seq, q)
     parts = [pos, rot]
     if columns.vfov is not None:
         parts.append(values[:, [path.index_of(columns.vfov)]])

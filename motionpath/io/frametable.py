@@ -273,6 +273,8 @@ class PathText:
     groups: dict[str, list[str]] | None = None
     rotations: dict[str, dict] | None = None
     frame: dict | None = None
+    #: what the command says on stderr besides its summary (e.g. how a move was resampled)
+    notes: list[str] | None = None
 
     def text(self) -> str:
         out = [f"# {c}".rstrip() for c in self.comments]

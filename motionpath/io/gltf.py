@@ -8,8 +8,10 @@ becomes a path file whose curves equal the glTF's at every time (glTF 2.0 Append
   tangents (the spec stores (in-tangent, value, out-tangent) per key, in units per second, and
   multiplies them by the segment's duration: exactly our Hermite velocities) and a `hermite`
   rotation group (component-wise Hermite, normalized: `motionpath.orientation.quat_hermite`);
-* the node's world transform through its parents (static parents; an animated parent or a
-  non-uniform scale above a rotation is refused, it has no exact path);
+* the node's world transform through its parents: static parents keep the import exact;
+  through animated parents the world motion is resampled as Hermite keys with exact
+  derivatives within a stated bound (`motionpath.io.gltf_world`); a non-uniform scale above a
+  rotation is refused;
 * axes and units: glTF is metres, right-handed, +Y up, a camera looking down its local -Z.
   ``up="z"`` (default) converts to Z up as Blender's exporter does ((x, y, z) -> (x, -z, y)),
   rotations as R -> W R W^-1 so a camera's local axes turn with the world's (our camera then
@@ -294,7 +296,9 @@ def _pick_animation(reader: _Reader, name: str | None) -> int:
         if len(anims) > 1:
             names = ", ".join(repr(a.name or f"#{i}") for i, a in enumerate(anims))
             raise reader.error(
-                "animations", f"{len(anims)} animations ({names}): name one with --animation"
+                "animations",
+                f"{len(anims)} animations ({names}): name one with --animation (or several, "
+                "comma-separated, played together: a rig's and its camera's)",
             )
         return 0
     for i, a in enumerate(anims):
@@ -304,6 +308,26 @@ def _pick_animation(reader: _Reader, name: str | None) -> int:
         return int(name)
     known = ", ".join(repr(a.name or f"#{i}") for i, a in enumerate(anims))
     raise reader.error("animations", f"no animation {name!r} (animations: {known})")
+
+
+def _pick_animations(reader: _Reader, names: str | None) -> list[int]:
+    """The animations to read: one (`_pick_animation`), or several named comma-separated,
+    played together (Blender writes one animation per object's action)."""
+    if names is None or "," not in names:
+        return [_pick_animation(reader, names)]
+    picks = [_pick_animation(reader, part.strip()) for part in names.split(",")]
+    if len(set(picks)) < len(picks):
+        raise reader.error("animations", f"--animation {names!r} names one animation twice")
+    return picks
+
+
+def _channels(reader: _Reader, picks: list[int]):
+    """(animation index, animation, channel index, channel, node, property) of every channel
+    of the picked animations (`_channel_target`)."""
+    for a in picks:
+        anim = reader.gltf.animations[a]
+        for c, ch in enumerate(anim.channels or []):
+            yield (a, anim, c, ch, *_channel_target(reader, ch, a, c))
 
 
 def _channel_target(reader: _Reader, ch, a: int, c: int) -> tuple[int | None, str | None]:
@@ -326,7 +350,7 @@ def _channel_target(reader: _Reader, ch, a: int, c: int) -> tuple[int | None, st
     raise reader.error(where, f"path {path!r} is not a glTF animation target")
 
 
-def _pick_node(reader: _Reader, anim, a: int, name: str | None) -> int:
+def _pick_node(reader: _Reader, picks: list[int], name: str | None) -> int:
     nodes = reader.gltf.nodes or []
     if name is not None:
         for i, n in enumerate(nodes):
@@ -337,19 +361,28 @@ def _pick_node(reader: _Reader, anim, a: int, name: str | None) -> int:
         known = ", ".join(repr(n.name or f"#{i}") for i, n in enumerate(nodes))
         raise reader.error("nodes", f"no node {name!r} (nodes: {known})")
     animated = []
-    for c, ch in enumerate(anim.channels or []):
-        node, prop = _channel_target(reader, ch, a, c)
+    for _a, _anim, _c, _ch, node, prop in _channels(reader, picks):
         if prop in ("translation", "rotation") and node not in animated:
             animated.append(node)
+    where = f"animations[{picks[0]}]" if len(picks) == 1 else "animations"
     if not animated:
-        raise reader.error(f"animations[{a}]", "animates no node's translation or rotation")
+        raise reader.error(where, "animates no node's translation or rotation")
     cams = [i for i in animated if nodes[i].camera is not None]
+    if not cams:  # a still camera on an animated rig moves with it
+        parents = _parents(reader.gltf)
+
+        def moved(i: int, seen: int = 0) -> bool:
+            return (
+                i in parents
+                and seen < len(nodes)
+                and (parents[i] in animated or moved(parents[i], seen + 1))
+            )
+
+        cams = [i for i, nd in enumerate(nodes) if nd.camera is not None and moved(i)]
     pick = cams if cams else animated
     if len(pick) > 1:
         names = ", ".join(repr(nodes[i].name or f"#{i}") for i in pick)
-        raise reader.error(
-            f"animations[{a}]", f"animates several nodes ({names}): name one with --node"
-        )
+        raise reader.error(where, f"animates several nodes ({names}): name one with --node")
     return pick[0]
 
 
@@ -425,6 +458,8 @@ class GltfMove:
     static_position: np.ndarray
     static_quat: np.ndarray
     static_vfov_deg: float | None
+    #: how the world motion was resampled through animated parents (None: exact)
+    world: object = None
 
 
 def read_gltf_move(
@@ -440,18 +475,41 @@ def read_gltf_move(
     metres_per(units)
     gltf = load_gltf(file)
     reader = _Reader(gltf, file)
-    a = _pick_animation(reader, animation)
-    anim = gltf.animations[a]
-    n = _pick_node(reader, anim, a, node)
+    picks = _pick_animations(reader, animation)
+    n = _pick_node(reader, picks, node)
     nodes = gltf.nodes
     cam = nodes[n].camera
     tracks: dict[str, Track] = {}
     animated: set[int] = set()
-    for c, ch in enumerate(anim.channels or []):
-        target_node, prop = _channel_target(reader, ch, a, c)
+    parents = _parents(gltf)
+    ancestors: list[int] = []  # the node's parent first, the root last
+    i = n
+    while i in parents:
+        i = parents[i]
+        if i in ancestors or i == n:
+            raise reader.error(f"nodes[{i}]", "is its own ancestor (the node tree has a cycle)")
+        ancestors.append(i)
+    parent_tracks: dict[int, dict[str, Track]] = {i: {} for i in ancestors}
+    for a, anim, c, ch, target_node, prop in _channels(reader, picks):
         if target_node is not None and target_node >= 0 and prop is not None:
             animated.add(target_node)
+        if getattr(ch.target, "path", None) == "scale" and ch.target.node in parent_tracks:
+            i = ch.target.node
+            raise reader.error(
+                f"animations[{a}].channels[{c}]",
+                f"animates the scale of {nodes[i].name or i!r}, a parent of the node: an "
+                "animated scale above a camera is not read (bake it in the 3-D program)",
+            )
         if prop is None:
+            continue
+        if prop in ("translation", "rotation") and target_node in parent_tracks:
+            if prop in parent_tracks[target_node]:
+                raise reader.error(
+                    f"animations[{a}].channels[{c}]",
+                    f"animates the {prop} of {nodes[target_node].name or target_node!r}, a "
+                    "parent of the node, a second time",
+                )
+            parent_tracks[target_node][prop] = _sampler_track(reader, anim, a, ch.sampler, prop)
             continue
         if prop == "yfov":
             if cam is None or target_node != -1 - cam:
@@ -463,9 +521,15 @@ def read_gltf_move(
                 f"animations[{a}].channels[{c}]", f"animates the node's {prop} twice"
             )
         tracks[prop] = _sampler_track(reader, anim, a, ch.sampler, prop)
-    if not tracks:
-        raise reader.error(f"animations[{a}]", f"does not animate node {nodes[n].name or n!r}")
-    pq, ps, pt = _parent_transform(reader, n, animated)
+    if not tracks and not any(parent_tracks.values()):
+        where = f"animations[{picks[0]}]" if len(picks) == 1 else "animations"
+        raise reader.error(where, f"does not animate node {nodes[n].name or n!r}")
+    resampling = None
+    if any(parent_tracks.values()):
+        tracks, resampling = _compose_world(reader, n, ancestors[::-1], parent_tracks, tracks)
+        pq, ps, pt = np.array([0.0, 0.0, 0.0, 1.0]), 1.0, np.zeros(3)
+    else:
+        pq, ps, pt = _parent_transform(reader, n, animated)
     world = Z_UP if up == "z" else np.eye(3)
     qw = quat_from_matrix(world[None])[0]
     scale = 1.0 / metres_per(units)
@@ -509,12 +573,71 @@ def read_gltf_move(
             vfov = math.degrees(float(persp.yfov))
     return GltfMove(
         node_name=nodes[n].name or f"node {n}",
-        animation_name=anim.name or f"animation {a}",
+        animation_name=", ".join(gltf.animations[a].name or f"animation {a}" for a in picks),
         tracks=converted,
         static_position=to_position(t0[None], True)[0],
         static_quat=to_quat((q0 / np.linalg.norm(q0))[None])[0],
         static_vfov_deg=vfov,
+        world=resampling,
     )
+
+
+def _compose_world(reader: _Reader, n: int, chain: list[int], parent_tracks, tracks):
+    """The node's translation and rotation tracks replaced by its world motion through its
+    animated parents (`chain`: root first), resampled by `gltf_world.resample_world`."""
+    from motionpath.io.gltf_world import LocalMotion, resample_world
+
+    nodes = reader.gltf.nodes
+    motions = []
+    for i in [*chain, n]:
+        own = tracks if i == n else parent_tracks[i]
+        for tr in own.values():
+            if tr.target in ("translation", "rotation") and tr.interpolation == "STEP":
+                raise reader.error(
+                    tr.where,
+                    "a STEP sampler in a chain with an animated parent: the world jumps and "
+                    "has no Hermite form (use LINEAR or CUBICSPLINE, or bake in the 3-D program)",
+                )
+        t0, q0 = _node_static(reader, i)
+        scale = 1.0
+        if i != n:  # the node's own scale moves no camera; a parent's scales its children
+            lin = _local_matrix(reader, i)[:3, :3]
+            scales = np.linalg.norm(lin, axis=0)
+            scale = float(scales.mean())
+            if (
+                scale <= 0
+                or np.max(np.abs(scales - scale)) > 1e-6 * scale
+                or (np.linalg.det(lin) <= 0)
+            ):
+                raise reader.error(
+                    f"nodes[{i}]",
+                    "scales non-uniformly (or mirrors), above the node: no rotation survives that",
+                )
+        motions.append(
+            LocalMotion(
+                name=nodes[i].name or f"node {i}",
+                translation=own.get("translation"),
+                rotation=own.get("rotation"),
+                static_translation=t0,
+                static_rotation=q0 / np.linalg.norm(q0),
+                scale=scale,
+            )
+        )
+    times, keys, report = resample_world(motions)
+    if report.position_error > report.position_bound or (
+        report.angle_error_rad > report.angle_bound_rad
+    ):
+        raise reader.error(
+            f"nodes[{n}]",
+            f"its world motion through animated parents could not be resampled within the "
+            f"bound ({report.describe()})",
+        )
+    p, dp_in, dp_out, q, dq_in, dq_out = keys
+    where = f"nodes[{n}] (world)"
+    out = {k: v for k, v in tracks.items() if k not in ("translation", "rotation")}
+    out["translation"] = Track("translation", "CUBICSPLINE", times, p, dp_in, dp_out, where)
+    out["rotation"] = Track("rotation", "CUBICSPLINE", times, q, dq_in, dq_out, where)
+    return out, report
 
 
 CHANNEL_FAMILY = {"LINEAR": "linear", "STEP": "step", "CUBICSPLINE": "hermite"}
@@ -605,7 +728,9 @@ def gltf_path_text(
             if up == "z"
             else "looks down -Z, +Y up (glTF's)."
         ),
-        "The curves equal the glTF animation's at every time (docs/interop.md).",
+        "The curves equal the glTF animation's at every time (docs/interop.md)."
+        if move.world is None
+        else "Resampled: the " + move.world.describe(units, 1.0 / metres_per(units)) + ".",
     ]
     fps_out = None
     if fps is not None:
@@ -632,6 +757,7 @@ def gltf_path_text(
         keyframes=[keyed[t] for t in times],
         interpolation={"type": "linear"},
         frame={"up": up, "units": units},
+        notes=None if move.world is None else [move.world.describe(units, 1 / metres_per(units))],
     )
 
 

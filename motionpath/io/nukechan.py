@@ -62,24 +62,63 @@ def chan_path_text(
     rotation_order: str = NUKE_DEFAULT_ORDER,
     every: int = 1,
     name: str | None = None,
+    up: str = "y",
+    units: str = "m",
 ) -> PathText:
-    """The path file of a .chan: keys at the kept frames (`every`, the last always kept)."""
-    from motionpath.io.frametable import keep_every
+    """The path file of a .chan: keys at the kept frames (`every`, the last always kept).
 
-    euler_sequence(rotation_order)  # validates
+    The .chan's lengths are in `units` (Nuke has none of its own), written as the path's
+    `frame: {up, units}`. ``up="y"`` keeps Nuke's axes: channels tx, ty, tz, rx, ry, rz as
+    in the file. ``up="z"`` turns them into a Z-up path, as the glTF import does: positions
+    (x, y, z)_nuke -> (x, -z, y), and the orientation R -> W R W^-1 as a rotation group
+    `camera` (quaternion keys, read as pan/tilt/roll: the camera looks along +Y, +Z up)."""
+    from motionpath.io.frametable import keep_every
+    from motionpath.io.gltf import Z_UP, metres_per
+
+    seq = euler_sequence(rotation_order)  # validates
+    if up not in ("y", "z"):
+        raise InputError(f"--up must be y or z, got {up!r}")
+    metres_per(units)
     frames, values = read_chan(file)
     keep = keep_every(frames.size, every)
-    names = list(COLUMNS) + (["vfov"] if values.shape[1] == 7 else [])
-    units = {"rx": "deg", "ry": "deg", "rz": "deg", "vfov": "deg"}
+    fov = ["vfov"] if values.shape[1] == 7 else []
+    names = list(COLUMNS) + fov
+    units_of = {"rx": "deg", "ry": "deg", "rz": "deg", "vfov": "deg"}
+    units_of.update({n: units for n in ("tx", "ty", "tz")})
+    rotations = None
+    if up == "z":
+        kept = values[keep]
+        pos = kept[:, :3] @ Z_UP.T
+        quats = _path_quats(seq, kept[:, 3:6], Z_UP)
+        table = np.hstack([pos, kept[:, 6:]])
+        names = ["tx", "ty", "tz", *fov]
+        rotations = {
+            "camera": {
+                "form": "quaternion",
+                "output": "pan-tilt-roll",
+                "degrees": True,
+                "interpolation": {"type": "slerp" if interpolation == "linear" else "catmull-rom"},
+            }
+        }
+    else:
+        table = values[keep]
     keyframes = []
-    for i in keep:
+    for row, i in enumerate(keep):
         kf: dict = {"frame": float(frames[i])}
-        kf.update({n: float(values[i, j]) for j, n in enumerate(names)})
+        kf.update({n: float(table[row, j]) for j, n in enumerate(names)})
+        if rotations:
+            kf["camera"] = [float(v) for v in quats[row]]
         keyframes.append(kf)
     comments = [
         f"Imported from {file} by `motionpath import` ({keep.size} of {frames.size} frames).",
-        f"Rotations rx, ry, rz are Nuke's, in degrees, rotation order {rotation_order.upper()}"
-        " (applied left to right about fixed axes); see docs/interop.md.",
+        (
+            f"Rotations rx, ry, rz are Nuke's, in degrees, rotation order {rotation_order.upper()}"
+            " (applied left to right about fixed axes); see docs/interop.md."
+            if up == "y"
+            else f"Nuke's Y-up axes turned to Z up ((x, y, z) -> (x, -z, y)); rotation group "
+            f"`camera` from rx, ry, rz in order {rotation_order.upper()} (docs/interop.md)."
+        ),
+        f"Lengths in {units} (the .chan's).",
     ]
     comments += _rate_comment(rate)
     return PathText(
@@ -87,10 +126,24 @@ def chan_path_text(
         comments=comments,
         fps=rate.fps,
         interpolation={"type": interpolation},
-        channels={n: ({"unit": units[n]} if n in units else {}) for n in names},
+        channels={n: ({"unit": units_of[n]} if n in units_of else {}) for n in names},
         groups={"position": ["tx", "ty", "tz"]},
+        rotations=rotations,
         keyframes=keyframes,
+        frame={"up": up, "units": units},
     )
+
+
+def _path_quats(seq: str, rxyz_deg: np.ndarray, world: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) of the path's frame, W R W^-1, of Nuke angles (N, 3), signs kept
+    continuous from row to row (q and -q are one rotation: no flip between keys)."""
+    from motionpath.orientation import matrix_from_quat, quat_from_euler, quat_from_matrix
+
+    q = quat_from_euler(seq, rxyz_deg[:, ["xyz".index(a) for a in seq]], degrees=True)
+    q = quat_from_matrix(world @ matrix_from_quat(q) @ world.T)
+    flips = np.sum(q[1:] * q[:-1], axis=1) < 0
+    sign = np.cumprod(np.r_[1.0, np.where(flips, -1.0, 1.0)])
+    return q * sign[:, None]
 
 
 def _rate_comment(rate: FrameRate) -> list[str]:

@@ -16,6 +16,7 @@ import numpy as np
 from motionpath.errors import InputError, PathFileError, SourceLocation
 from motionpath.io.bezier_handles import parse_key_handles, with_handles
 from motionpath.io.orbitfile import Orbit, parse_orbit
+from motionpath.io.rigsection import declare as declare_rig
 from motionpath.io.rotationfile import declare as declare_orientation
 from motionpath.io.schema import (
     KEYFRAME_KEYS,
@@ -65,6 +66,8 @@ TOP_KEYS = (
     "look_at",
     "orbit",
     "frame",
+    "space",
+    "rig",
 )
 
 
@@ -188,7 +191,9 @@ def path_from_data(root: Any, file: str) -> Path:
     default = parse_interpolation(root, Interpolation(), "`interpolation`", FAMILIES)
     channels = _channels(root, default)
     orientation = declare_orientation(root, channels)  # rotations, look-at: rotationfile.py
-    channels = [c for c in channels if c[0] not in orientation.produced]
+    world = declare_rig(root, channels, orientation.names)  # space: world: rigsection.py
+    produced = set(orientation.produced) | {p.name for p in (world.produced if world else ())}
+    channels = [c for c in channels if c[0] not in produced]
     names = [c[0] for c in channels]
     timing = _timing(root)
 
@@ -307,6 +312,7 @@ def path_from_data(root: Any, file: str) -> Path:
         source=file,
         rotations=rotations,
         look_at=orientation.look_at,
+        rig=world,
         locs=_locations(root),
         frame=_frame(root),
     )

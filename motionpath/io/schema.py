@@ -37,6 +37,7 @@ KEYFRAME_KEYS = (
 INTERPOLATION_KEYS = (
     *("type", "tension", "continuity", "bias", "ends", "beta1", "beta2", "knots"),
     "handles",
+    "smoothing",
     "degree",
 )
 #: `type: rational` is another name of `type: nurbs` (read as nurbs).
@@ -284,6 +285,20 @@ def parse_interpolation(
         from motionpath.io.bezier_handles import check_default_type
 
         fields["handles"] = check_default_type(m, what, fields["type"])
+    if "smoothing" in m:  # bezier: Blender's F-curve auto handle smoothing
+        from motionpath.splines.bezier_keys import SMOOTHINGS
+
+        if fields["type"] != "bezier":
+            raise PathFileError(
+                f"{what}: smoothing needs `type: bezier`, not {fields['type']}", m.at("smoothing")
+            )
+        if m["smoothing"] not in SMOOTHINGS:
+            raise PathFileError(
+                f"{what}: smoothing must be one of {', '.join(SMOOTHINGS)}, got "
+                f"{kind_of(m['smoothing'])}",
+                m.at("smoothing"),
+            )
+        fields["smoothing"] = m["smoothing"]
     return Interpolation(**fields)
 
 

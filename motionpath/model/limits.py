@@ -86,7 +86,10 @@ class LimitReport:
 
     @property
     def step_kind(self) -> str:
-        """What steps: `velocity` for an acceleration limit."""
+        """What steps: `velocity` for an acceleration limit (`angular_velocity` for an
+        angular acceleration limit)."""
+        if self.kind == "angular_acceleration":
+            return "angular_velocity"
         return KINDS[DERIVATIVE_ORDER[self.kind] - 1]
 
     @property
@@ -115,7 +118,8 @@ class LimitReport:
         note = f" ({self.note})" if self.note else ""
         if self.step:
             return (
-                f"{self.channel} {self.step_text()}: its {self.kind} there is unbounded, "
+                f"{self.channel} {self.step_text()}: its {self.kind.replace('_', ' ')} there "
+                "is unbounded, "
                 f"whatever the rate ({whose} is {self.limit_text()}){note}"
             )
         return (
@@ -127,7 +131,8 @@ class LimitReport:
         """`velocity step +50 mm/s at t=1.0000 s (key 1)`, or from rest at an end."""
         u = with_suffix(self.unit, self.step_kind)
         key = f" (key {self.key})" if self.key is not None else ""
-        return f"{self.step_kind} step {self.step:+.6g} {u} at t={self.time_s:.4f} s{key}"
+        what = self.step_kind.replace("_", " ")
+        return f"{what} step {self.step:+.6g} {u} at t={self.time_s:.4f} s{key}"
 
     def as_dict(self) -> dict:
         limit = list(self.limit) if isinstance(self.limit, tuple) else self.limit

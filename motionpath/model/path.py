@@ -25,6 +25,7 @@ class Interpolation:
     bias: float = 0.0
     ends: str = "clamped"
     handles: str = "auto-clamped"  # bezier: the handle type of keys that name none
+    smoothing: str = "none"  # bezier: Blender's auto handle smoothing (continuous-acceleration)
     beta1: float = 1.0
     beta2: float = 0.0
     knots: str | tuple[float, ...] = "keyframes"
@@ -120,6 +121,8 @@ class Path:
     # orientation parts: RotationGroup and LookAt (motionpath.model.rotation)
     rotations: tuple[Any, ...] = ()
     look_at: tuple[Any, ...] = ()
+    #: `rig:` of a `space: world` path: a `motionpath.model.world.WorldRig`, else None
+    rig: Any = None
     #: where the file's parts are: "" the file, top-level keys (`timing`, `look_at`, ...),
     #: `channels.<name>`, `groups.<name>`; empty for a path not read from a file
     locs: dict[str, SourceLocation] = field(default_factory=dict)

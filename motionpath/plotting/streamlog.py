@@ -129,18 +129,21 @@ def log_figure(log: Any, channels: Sequence[str] | None = None, title: str | Non
             unit = unit_of(log.units[i] if i < len(log.units) else "", 0)
             ax = axes[row, 0]
             _mark_phases(ax, cmd_t, span)
+            # a rig's log holds each device's rows, NaN in the other devices' channels
+            mine_m, mine_c = np.isfinite(meas[:, i]), np.isfinite(cmd[:, i])
             if feedback:  # a wide pale band under the commanded line, so both show
-                ax.plot(meas_t, meas[:, i], color=color, lw=4.0, alpha=0.35,
+                ax.plot(meas_t[mine_m], meas[mine_m, i], color=color, lw=4.0, alpha=0.35,
                         solid_capstyle="butt", label="measured", gid=f"meas:{n}")  # fmt: skip
-            ax.plot(cmd_t, cmd[:, i], color="#1a1a1a" if feedback else color, lw=1.0,
-                    drawstyle="steps-post", label="commanded", gid=f"cmd:{n}")  # fmt: skip
+            ax.plot(cmd_t[mine_c], cmd[mine_c, i], color="#1a1a1a" if feedback else color,
+                    lw=1.0, drawstyle="steps-post", label="commanded", gid=f"cmd:{n}")  # fmt: skip
             ax.set_ylabel(f"{n} [{unit}]")
             if not feedback:
                 continue
             ax_err = axes[row, 1]
             _mark_phases(ax_err, cmd_t, span)
             ax_err.axhline(0.0, color="#888888", lw=0.8)
-            ax_err.plot(err_t, error[:, i], color=color, lw=1.1, gid=f"error:{n}")
+            mine_e = np.isfinite(error[:, i])
+            ax_err.plot(err_t[mine_e], error[mine_e, i], color=color, lw=1.1, gid=f"error:{n}")
             ax_err.set_ylabel(f"{n} measured − goal [{unit}]")
             finite = error[:, i][np.isfinite(error[:, i])]
             worst = f"max |error| {np.max(np.abs(finite)):.3g} {unit}" if finite.size else ""

@@ -77,6 +77,7 @@ def fit_bezier(
     values: np.ndarray,
     handles: BezierHandles | None = None,
     frames_per_s: float = 1.0,
+    smoothing: str = "none",
 ) -> BezierFit:
     """The piecewise-cubic representation of Bezier keys time_s (K,), values (K,) with
     `handles` (default: auto-clamped on every key). Raises `InputError` where the handles
@@ -84,7 +85,7 @@ def fit_bezier(
     t = np.asarray(time_s, dtype=float)
     if handles is None:
         handles = BezierHandles.uniform(t.size)
-    bez = BezierChannel.from_keys(t, values, handles, frames_per_s)
+    bez = BezierChannel.from_keys(t, values, handles, frames_per_s, smoothing)
     control = bez.control
     ys = control[:, :, 1]
     span = float(np.ptp(bez.key[:, 1])) or float(np.ptp(ys))

@@ -24,9 +24,19 @@ parameter u; derivatives in time follow by the chain rule. Read from Blender's s
   cubic never runs backwards; `fcurve_eval_keyframes_interpolate` then finds u with
   `findzero` (a cubic solve) and the value with `berekeny`.
 
-Not followed: Blender's "Continuous Acceleration" auto smoothing (`BKE_nurb_handle_smooth_fcurve`,
-the default for new F-curves in the user preferences): here auto handles are always the per-key
-rule above (smoothing "None"); cyclic F-curves (the Cycles modifier).
+* `curve.cc`, `BKE_nurb_handle_smooth_fcurve` and `bezier_handle_calc_smooth_fcurve`, with
+  `interpolation: {type: bezier, smoothing: continuous-acceleration}` (F-curve auto handle
+  smoothing "Continuous Acceleration", FCURVE_SMOOTH_CONT_ACCEL; "None" is Blender's default and
+  ours): the first pass above puts every auto handle a third of its step in time (no step-ratio
+  limit); keys locked by it (auto-clamped extremes, flat first and last keys) and keys that are
+  not auto on both sides split the keys into runs; each run's handle heights solve a tridiagonal
+  system for continuous acceleration at its keys, with zero acceleration at a free curve end or
+  a vector handle and the fixed handle of a locked or non-auto neighbour (corrected when that
+  handle is not a third of its step), re-solved with auto-clamped handles held within their
+  neighbours' heights (`tridiagonal_solve_with_limits`); an aligned opposite handle is
+  re-aligned.
+
+Not followed: cyclic F-curves (the Cycles modifier).
 """
 
 from __future__ import annotations
@@ -47,6 +57,8 @@ AUTO_STEP_RATIO = 5.0
 ALIGN_EPS = 1e-5
 
 _AUTO = ("auto", "auto-clamped")
+#: F-curve auto handle smoothing (Blender's `FCurve.auto_smoothing`: NONE, CONT_ACCEL).
+SMOOTHINGS = ("none", "continuous-acceleration")
 
 
 def handle_positions(
@@ -54,10 +66,16 @@ def handle_positions(
     values: np.ndarray,
     handles: BezierHandles,
     frames_per_s: float = 1.0,
+    smoothing: str = "none",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Absolute handle points (K, 2) as (time s, value), left and right, of keys time_s (K,),
     values (K,) with `handles` (types and given offsets). `frames_per_s` is the time unit in
-    which aligned handles compare lengths (Blender's frames; 1 measures in seconds)."""
+    which aligned handles compare lengths (Blender's frames; 1 measures in seconds).
+    `smoothing` is the F-curve's auto handle smoothing: "none" (Blender's default) or
+    "continuous-acceleration" (`smooth_auto_handles`)."""
+    if smoothing not in SMOOTHINGS:
+        raise InputError(f"smoothing {smoothing!r} is not one of {', '.join(SMOOTHINGS)}")
+    smooth = smoothing == "continuous-acceleration"
     t = np.asarray(time_s, dtype=float)
     v = np.asarray(values, dtype=float)
     count = t.size
@@ -75,13 +93,23 @@ def handle_positions(
     scale = np.array([frames_per_s, 1.0])
     left = key + np.asarray(handles.left, dtype=float) * scale
     right = key + np.asarray(handles.right, dtype=float) * scale
+    locked = np.zeros(count, dtype=bool)
     for i in range(count):
-        _key_handles(i, key, left, right, handles.left_type[i], handles.right_type[i])
+        locked[i] = _key_handles(
+            i, key, left, right, handles.left_type[i], handles.right_type[i], smooth
+        )
+    if smooth:
+        smooth_auto_handles(key, left, right, handles.left_type, handles.right_type, locked)
     return left / scale, right / scale
 
 
-def _key_handles(i: int, key: np.ndarray, left: np.ndarray, right: np.ndarray, h1, h2) -> None:
-    """One key's handles in place: BKE_fcurve_handles_recalc_ex's loop body for key i."""
+def _key_handles(
+    i: int, key: np.ndarray, left: np.ndarray, right: np.ndarray, h1, h2, smooth: bool = False
+) -> bool:
+    """One key's handles in place: BKE_fcurve_handles_recalc_ex's loop body for key i. Returns
+    whether the key is locked (Blender's `auto_handle_type = HD_AUTOTYPE_LOCKED_FINAL`: an
+    auto-clamped extreme, or an auto first or last key made flat), which smoothing leaves."""
+    locked = False
     count = key.shape[0]
     p2 = key[i]
     # clamp timing of handles to be on either side of the key
@@ -98,17 +126,21 @@ def _key_handles(i: int, key: np.ndarray, left: np.ndarray, right: np.ndarray, h
     len_b = dvec_b[0] or 1.0
     if h1 in _AUTO or h2 in _AUTO:
         tvec = dvec_b / len_b + dvec_a / len_a
-        length = tvec[0] * AUTO_FACTOR
+        # smoothing: handles a third of each step in time (`len = 6.0f / 2.5614f`), so the
+        # time of the Bezier curve is linear in its parameter; no limit of the steps' ratio
+        length = 6.0 if smooth else tvec[0] * AUTO_FACTOR  # 6 also in float32
         if length != 0.0:
             left_violate = right_violate = False
-            len_a = min(len_a, AUTO_STEP_RATIO * len_b)
-            len_b = min(len_b, AUTO_STEP_RATIO * len_a)
+            if not smooth:
+                len_a = min(len_a, AUTO_STEP_RATIO * len_b)
+                len_b = min(len_b, AUTO_STEP_RATIO * len_a)
             if h1 in _AUTO:
                 left[i] = p2 - tvec * (len_a / length)
                 if h1 == "auto-clamped" and prev is not None and nxt is not None:
                     y1, y2 = prev[1] - p2[1], nxt[1] - p2[1]
                     if (y1 <= 0 and y2 <= 0) or (y1 >= 0 and y2 >= 0):
                         left[i, 1] = p2[1]  # an extreme: keep it flat
+                        locked = True
                     elif (y1 <= 0 and prev[1] > left[i, 1]) or (y1 > 0 and prev[1] < left[i, 1]):
                         left[i, 1] = prev[1]
                         left_violate = True
@@ -118,6 +150,7 @@ def _key_handles(i: int, key: np.ndarray, left: np.ndarray, right: np.ndarray, h
                     y1, y2 = prev[1] - p2[1], nxt[1] - p2[1]
                     if (y1 <= 0 and y2 <= 0) or (y1 >= 0 and y2 >= 0):
                         right[i, 1] = p2[1]
+                        locked = True
                     elif (y1 <= 0 and nxt[1] < right[i, 1]) or (y1 > 0 and nxt[1] > right[i, 1]):
                         right[i, 1] = nxt[1]
                         right_violate = True
@@ -146,10 +179,208 @@ def _key_handles(i: int, key: np.ndarray, left: np.ndarray, right: np.ndarray, h
             right[i] = p2 + (1.0 / ratio) * (p2 - left[i])
     if h1 in _AUTO and h2 in _AUTO and i in (0, count - 1):
         left[i, 1] = right[i, 1] = p2[1]  # ease in and out at the ends (constant extrapolation)
+        locked = True
     if np.isnan(left[i]).any() or np.isnan(right[i]).any():
         side = "left" if np.isnan(left[i]).any() else "right"
         kind = h1 if side == "left" else h2
         raise InputError(f"key {i}: the {side} handle ({kind}) needs an offset (dt, dv)")
+    return locked
+
+
+# --- "Continuous Acceleration" auto handle smoothing (curve.cc) -----------------------------
+
+
+def smooth_auto_handles(key, left, right, left_type, right_type, locked) -> None:
+    """Blender's second pass for F-curve auto smoothing "Continuous Acceleration"
+    (`BKE_nurb_handle_smooth_fcurve`, not cyclic), in place on handle points in frames: every
+    run of free auto keys (auto or auto-clamped on both sides, not locked), with the key
+    before and after it as its ends, gets the handle heights that make the acceleration
+    continuous at its keys (`_smooth_run`)."""
+    total = key.shape[0]
+    free = [
+        left_type[i] in _AUTO and right_type[i] in _AUTO and not locked[i] for i in range(total)
+    ]
+    start, count = 0, 1
+    for j in range(1, total):
+        if not free[j]:  # a key that is no free auto key closes the run
+            _smooth_run(key, left, right, left_type, right_type, locked, start, count + 1)
+            start, count = j, 1
+        else:
+            count += 1
+    if count > 1:
+        _smooth_run(key, left, right, left_type, right_type, locked, start, count)
+
+
+def _handle_adj(size: np.ndarray, dx: float) -> tuple[np.ndarray, float]:
+    """`bezier_calc_handle_adj`: a fixed end handle wider than fits is scaled down; the
+    correction of the equation for a handle that is not a third of its step."""
+    fac = dx / (size[0] + dx / 3.0)
+    if fac < 1.0:
+        size = size * fac
+    return size, 1.0 - 3.0 * size[0] / dx
+
+
+def _smooth_run(key, left, right, left_type, right_type, locked, start, count) -> None:
+    """`bezier_handle_calc_smooth_fcurve` for keys start .. start+count-1 (not cyclic).
+
+    Unknowns h[i], the right handle's height above key i (the left one is -h[i]/l[i], l[i] =
+    dx[i+1]/dx[i], for a continuous velocity). Continuous acceleration at an inner key:
+    l[i]^2 h[i-1] + 2 (l[i] + 1) h[i] + h[i+1]/l[i+1] = dy[i] l[i]^2 + dy[i+1]; at an end the
+    handle is fixed (a locked or non-auto key) or, at the curve's first or last key or a
+    vector handle, the acceleration there is zero. Auto-clamped keys bound h so no handle
+    passes its neighbour's height nor turns the key's own direction (`bezier_clamp`)."""
+    total = key.shape[0]
+    if count < 2:
+        return
+    first, last = start, start + count - 1
+    solve_first = right_type[first] == "vector" or (
+        first == 0 and right_type[first] in _AUTO and not locked[first]
+    )
+    solve_last = left_type[last] == "vector" or (
+        last == total - 1 and left_type[last] in _AUTO and not locked[last]
+    )
+    if count == 2 and solve_first == solve_last:
+        return
+    x, y = key[first : last + 1, 0], key[first : last + 1, 1]
+    dx = np.r_[np.nan, np.diff(x)]
+    dy = np.r_[np.nan, np.diff(y)]
+    el = np.ones(count)
+    el[1:-1] = dx[2:] / dx[1:-1]
+    hmax, hmin = np.full(count, np.inf), np.full(count, -np.inf)
+
+    def clamp(i: int, d: float, on: bool) -> None:  # bezier_clamp, no_reverse = no_overshoot
+        if not on:
+            return
+        if d > 0:
+            hmax[i], hmin[i] = min(hmax[i], d), 0.0
+        elif d < 0:
+            hmax[i], hmin[i] = 0.0, max(hmin[i], d)
+        else:
+            hmax[i] = hmin[i] = 0.0
+
+    clamped_cur = "auto-clamped" in (left_type[first], right_type[first])
+    for i in range(1, count):
+        clamped_prev = clamped_cur
+        clamped_cur = "auto-clamped" in (left_type[first + i], right_type[first + i])
+        clamp(i - 1, dy[i], clamped_prev)
+        clamp(i, dy[i] * el[i], clamped_cur)
+    a, b, c, d = (np.zeros(count) for _ in range(4))
+    first_adj = last_adj = 0.0
+
+    def lock(i: int, value: float) -> None:
+        a[i] = c[i] = 0.0
+        b[i], d[i] = 1.0, value
+
+    if not solve_first:
+        size, first_adj = _handle_adj(right[first] - key[first], dx[1])
+        lock(0, size[1])
+    else:  # zero acceleration at the start
+        a[0], b[0], c[0], d[0] = 0.0, 2.0, 1.0 / el[1], dy[1]
+    if not solve_last:
+        size, last_adj = _handle_adj(key[last] - left[last], dx[count - 1])
+        lock(count - 1, size[1])
+    else:
+        i = count - 1
+        a[i], b[i], c[i], d[i] = el[i] ** 2, 2.0 * el[i], 0.0, dy[i] * el[i] ** 2
+    for i in range(1, count - 1):
+        a[i], b[i], c[i] = el[i] ** 2, 2.0 * (el[i] + 1.0), 1.0 / el[i + 1]
+        d[i] = dy[i] * el[i] ** 2 + dy[i + 1]
+    if count > 2 or solve_last:
+        b[1] += el[1] * first_adj
+    if count > 2 or solve_first:
+        b[count - 2] += last_adj
+    h = _solve_with_limits(a, b, c, d, hmin, hmax)
+    if h is None:
+        return
+    for i in range(1, count - 1):
+        _output_handle(key, left, right, left_type, right_type, first + i, False, -h[i] / el[i])
+        _output_handle(key, left, right, left_type, right_type, first + i, True, h[i])
+    if solve_first:
+        _output_handle(key, left, right, left_type, right_type, first, True, h[0], first == 0)
+    if solve_last:
+        dy_last = -h[count - 1] / el[count - 1]
+        end = last == total - 1
+        _output_handle(key, left, right, left_type, right_type, last, False, dy_last, end)
+
+
+def _tridiagonal(a, b, c, d) -> np.ndarray | None:
+    """`BLI_tridiagonal_solve` (Thomas' algorithm in double); None where it breaks down."""
+    n = b.size
+    cp, dp = np.empty(n), np.empty(n)
+    if b[0] == 0:
+        return None
+    cp[0], dp[0] = c[0] / b[0], d[0] / b[0]
+    for i in range(1, n):
+        den = b[i] - a[i] * cp[i - 1]
+        if den == 0:
+            return None
+        cp[i] = c[i] / den
+        dp[i] = (d[i] - a[i] * dp[i - 1]) / den
+    x = np.empty(n)
+    x[-1] = dp[-1]
+    for i in range(n - 2, -1, -1):
+        x[i] = dp[i] - cp[i] * x[i + 1]
+    return x if np.all(np.isfinite(x)) else None
+
+
+def _solve_with_limits(a, b, c, d, hmin, hmax) -> np.ndarray | None:
+    """`tridiagonal_solve_with_limits`: solve; lock every unknown beyond its limits at the
+    limit (those aiming at a non-zero limit first) and solve again; release a locked one
+    (at most twice) whose equation pulls it back inside; until nothing changes."""
+    a0, b0, c0, d0 = a.copy(), b.copy(), c.copy(), d.copy()
+    n = b.size
+    is_locked = np.zeros(n, dtype=bool)
+    unlocks = np.zeros(n, dtype=int)
+    while True:
+        h = _tridiagonal(a, b, c, d)
+        if h is None:
+            return None
+        everything = locked_any = overshoot = unlocked = False
+        while True:
+            for i in range(n):
+                if hmin[i] <= h[i] <= hmax[i]:
+                    continue
+                overshoot = True
+                target = hmax[i] if h[i] > hmax[i] else hmin[i]
+                if target != 0.0 or everything:
+                    is_locked[i] = True
+                    a[i] = c[i] = 0.0
+                    b[i], d[i] = 1.0, target
+                    locked_any = True
+            everything = True
+            if not (overshoot and not locked_any):
+                break
+        if not locked_any:
+            for i in range(n):
+                if not is_locked[i] or unlocks[i] >= 2:
+                    continue
+                state = a0[i] * h[(i - 1) % n] + b0[i] * h[i] + c0[i] * h[(i + 1) % n] - d0[i]
+                relax = -state * b0[i]
+                if (relax > 0 and h[i] < hmax[i]) or (relax < 0 and h[i] > hmin[i]):
+                    a[i], b[i], c[i], d[i] = a0[i], b0[i], c0[i], d0[i]
+                    is_locked[i] = False
+                    unlocks[i] += 1
+                    unlocked = True
+        if not (overshoot or unlocked):
+            return h
+
+
+def _output_handle(key, left, right, left_type, right_type, j, on_right, dy, endpoint=False):
+    """`bezier_output_handle`: set the height of key j's handle on one side, if it is an auto
+    or vector handle; re-align an aligned opposite handle, or mirror an automatic one at an
+    end of the curve."""
+    mine, other = (right, left) if on_right else (left, right)
+    kind = right_type[j] if on_right else left_type[j]
+    opposite = left_type[j] if on_right else right_type[j]
+    if kind not in (*_AUTO, "vector"):
+        return
+    mine[j, 1] = key[j, 1] + dy
+    if opposite == "aligned":
+        hlen = float(np.hypot(*(key[j] - other[j])))
+        h2len = float(np.hypot(*(key[j] - mine[j])))
+        other[j] = key[j] + (key[j] - mine[j]) * (hlen / h2len)
+    elif endpoint and opposite in (*_AUTO, "vector"):
+        other[j] = 2.0 * key[j] - mine[j]
 
 
 def correct_segments(key: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
@@ -192,8 +423,9 @@ class BezierChannel:
         values: np.ndarray,
         handles: BezierHandles,
         frames_per_s: float = 1.0,
+        smoothing: str = "none",
     ) -> BezierChannel:
-        left, right = handle_positions(time_s, values, handles, frames_per_s)
+        left, right = handle_positions(time_s, values, handles, frames_per_s, smoothing)
         key = np.stack([np.asarray(time_s, float), np.asarray(values, float)], axis=1)
         return cls(key, left, right, correct_segments(key, left, right))
 

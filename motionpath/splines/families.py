@@ -64,6 +64,7 @@ class FamilyOptions:
     # axis in a list when there are several axes; the frame rate aligned handles measure in
     handles: object | None = None
     frames_per_s: float = 1.0
+    smoothing: str = "none"  # bezier: Blender's auto handle smoothing (`bezier_keys.SMOOTHINGS`)
     # nurbs: weights per key (K,) or a scalar, the degree (1..3); `knots` may then also be an
     # explicit knot vector in seconds
     weights: np.ndarray | float = 1.0
@@ -158,7 +159,9 @@ def _bezier(t: np.ndarray, p: np.ndarray, o: FamilyOptions) -> PiecewiseCubic:
     if o.closed:
         raise InputError("bezier interpolation makes open curves only")
     handles = o.handles if isinstance(o.handles, list) else [o.handles] * p.shape[1]
-    fits = [fit_bezier(t, p[:, a], handles[a], o.frames_per_s) for a in range(p.shape[1])]
+    fits = [
+        fit_bezier(t, p[:, a], handles[a], o.frames_per_s, o.smoothing) for a in range(p.shape[1])
+    ]
     return merge_axes([f.curve for f in fits])
 
 
@@ -207,6 +210,7 @@ def build_curve(
     frames_per_s: float = 1.0,
     weights: np.ndarray | float = 1.0,
     degree: int = 3,
+    smoothing: str = "none",
 ) -> PiecewiseCubic:
     """Interpolate keys time_s (K,), values (K, axes) with one family.
 
@@ -217,7 +221,8 @@ def build_curve(
     their keys are control points (at least 4 for a B-spline, 3 for a beta-spline; one more
     when closed); beta1/beta2 per key or scalars, knots one of `bspline.KNOT_RULES`.
     `bezier` takes `handles` (`model.bezier.BezierHandles`, or a list of them per axis; None:
-    auto-clamped) and `frames_per_s` (see `bezier_keys.handle_positions`); open curves only.
+    auto-clamped), `frames_per_s` and `smoothing` (see `bezier_keys.handle_positions`); open
+    curves only.
     `nurbs` (or `rational`) takes `weights` per key (K,) or a scalar and `degree` 1..3, knots a
     rule or an explicit knot vector (s), and returns a `RationalCurve`.
     """
@@ -237,6 +242,7 @@ def build_curve(
     options = FamilyOptions(
         tension, continuity, bias, velocity_in, velocity_out, closed, ends, beta1, beta2, knots,
         handles=handles, frames_per_s=frames_per_s, weights=weights, degree=degree,
+        smoothing=smoothing,
     )  # fmt: skip
     curve = FAMILY_RULES[family].build(t, p, options)
     return with_rest_ends(curve) if ends == "rest" and not closed else curve

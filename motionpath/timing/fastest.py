@@ -1,25 +1,43 @@
 """The fastest time law u(t) along a path such that every channel keeps its limits.
 
-Method (time-optimal path parameterization, reachability form):
+Velocity and acceleration (time-optimal path parameterization, reachability form):
 
 1. A grid u_0..u_N over the path's curve parameter (keyframe time): every knot of every channel
-   and at least `PER_SEGMENT` points per piece. With x = u'^2, a channel's velocity is
-   q_u sqrt(x) and its acceleration q_uu x + q_u u'', where u'' = dx/du / 2 is constant on each
-   grid interval (x linear in u). Velocity limits bound x; acceleration limits bound u'' by
-   affine functions of x, collocated at each interval's start.
-2. A backward pass (largest x from which the path can still stop at the end) and a forward
-   pass (largest reachable x from rest) give the bang-bang profile. The path starts and ends at
+   and at least `PER_SEGMENT` points per piece (`GRID_POINTS` in all). With x = u'^2 linear in
+   u on each grid interval (so u'' is constant there), a channel's squared velocity q_u^2 x and
+   its acceleration q_uu x + q_u u'' are polynomials on the interval whose Bernstein
+   coefficients are linear in (x_k, x_{k+1}) (`topp_bounds`): bounding the coefficients bounds
+   the whole interval, not only its ends, conservatively by O(h^2) only.
+2. A backward pass (largest x from which the path can still stop at the end, exact for the
+   2-variable problem of each interval) and a forward pass (largest reachable x from rest) give
+   the bang-bang profile (`topp_passes`: numpy reduces the bounds of each interval to the few
+   lines that matter, the passes are a plain loop over floats). The path starts and ends at
    rest, and stops at knots where a channel's velocity jumps (a C0 kink cannot be passed moving).
-3. u(t) is then piecewise quadratic in time. Where a channel has a jerk limit, u is smoothed by
-   a moving average of width w in time (exactly, as a piecewise cubic), which makes u'' continuous
-   and u''' bounded; several w are tried and the shortest result kept.
-4. Tightening and verification: on times that scale with the law (16 per sample period and both
-   sides of every breakpoint) every velocity/acceleration/jerk is compared with its limit and
-   the whole law is scaled in time by lambda = max(r_v, r_a^(1/2), r_j^(1/3)) (derivative nu
-   scales by lambda^-nu), so the continuous worst case meets its limit; then the samples at the
-   stream's rate, which are what is sent, are checked and the law slowed further until none
-   exceeds. The collocation error between grid points is thereby removed, not ignored, and at
-   least one limit is reached.
+3. The profile is checked against every bound of every interval; where one is exceeded the caps
+   at that interval's ends are lowered and the passes run again (a local repair, not a global
+   slowing; in practice the first profile is clean). u(t) is then piecewise quadratic in time
+   and within every velocity and acceleration limit on the whole path, not only at its samples,
+   to a relative margin of `topp_bounds.MARGIN` (1e-9) for rounding. Its duration converges to
+   the optimum as O(h): 0.9998-1.0036x a 10,000-point toppra (scaled to fit) on 3-6 axes and
+   10-100 keys (bench/RESULTS.md). Channels that are not piecewise cubics (NURBS) are checked
+   and scaled as in step 5 instead, the bounds being exact for cubics only.
+
+With jerk limits:
+
+4. A straight line (every channel affine in u: linear interpolation between two keys, or
+   collinear keys at one rate) gets the time-optimal 7-segment profile with the per-axis limits
+   folded into u's (`jerk_line`): optimal, exact between samples too, a few milliseconds.
+5. Any other path: the profile of 1-3 is smoothed by a moving average of width w in time
+   (exactly, as a piecewise cubic), which makes u'' continuous and u''' bounded; the widths
+   `SMOOTHING_WIDTHS` (of the longest time a jerk limit needs to reverse its channel's
+   acceleration q_u u'', point by point) are ranked on a quarter of their fine times and the
+   best is kept. It is scaled in time, on times that scale with the law (16 per sample period
+   and both sides of every breakpoint), by lambda = max(r_v, r_a^(1/2), r_j^(1/3)) (derivative
+   nu scales by lambda^-nu) and `FINE_MARGIN`, then checked on the samples at the stream's
+   rate, which are what is sent, and slowed further until none exceeds.
+   This is a heuristic, not an optimum: no third-order TOPP (e.g. Pham & Pham's TOPP3, Kaserer
+   et al.'s convex approach) is implemented, and between the fine times the margin is measured,
+   not proven.
 """
 
 from __future__ import annotations
@@ -32,20 +50,47 @@ from motionpath.model.limits import DERIVATIVE_ORDER, with_suffix
 from motionpath.model.path import nothing_to_time_by
 from motionpath.model.timing import MAX_SAMPLES
 from motionpath.splines import PiecewiseCubic
+from motionpath.timing.jerk_line import constant_rates, line_law
 from motionpath.timing.retime import ParameterLaw, RetimedCurve, dense_peaks
+from motionpath.timing.topp_bounds import interval_halfplanes
+from motionpath.timing.topp_passes import reach
 
-#: Minimum grid points per interval between knots, and the grid size aimed at.
+#: Grid points: at least PER_SEGMENT per interval between knots, and about
+#: clip(POINTS_PER_SEGMENT * intervals, MIN_GRID_POINTS, GRID_POINTS) in all. The law's
+#: duration is within O(h) of the optimum: 0.0-0.4 % at 26 points per interval.
 PER_SEGMENT = 8
+POINTS_PER_SEGMENT = 26
+MIN_GRID_POINTS = 1500
 GRID_POINTS = 3000
+#: Widths of the moving average tried on a jerk-limited law, in units of the longest time a
+#: channel's jerk limit needs to reverse its acceleration.
+SMOOTHING_WIDTHS = (0.125, 0.25, 0.5, 1.0, 2.0)
+#: Rounds of local repair before a profile is divided by its worst ratio, and the excess over
+#: a bound that is repaired: rounding on the smallest grid intervals reaches 3e-11, inside the
+#: bounds' own margin (`topp_bounds.MARGIN`, 1e-9), so it is left alone.
+MAX_REPAIRS = 30
+REPAIR_TOLERANCE = 1e-10
+#: Extra slowing (relative, in time) of a law checked on fine times only (the smoothed jerk
+#: law): peaks between fine times were seen up to 2e-7 above them.
+FINE_MARGIN = 1e-6
 
 
-def _grid(curves: PathCurves) -> tuple[np.ndarray, np.ndarray]:
-    """Grid (N+1,) over the path and the indices of the knots in it."""
+def _grid(curves: PathCurves, cosine: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Grid (N+1,) over the path and the indices of the knots in it: per interval between knots
+    `per` points, spaced as a cosine (denser towards the knots, where q's third derivative jumps
+    and the bounds change fastest: a smaller error than even spacing for the same points) or
+    evenly. A law to be smoothed for jerk takes even spacing: where the path is at rest in u
+    (an end with zero tangents) the cosine's tiny last intervals let u'' spike (q_u ~ 0 there),
+    and the moving average turns that spike into jerk."""
     lo, hi = curves.interval
     knots = np.unique(np.concatenate([c.breakpoints for c in curves.channels]))
     knots = knots[(knots >= lo) & (knots <= hi)]
-    per = max(PER_SEGMENT, int(np.ceil(GRID_POINTS / max(knots.size - 1, 1))))
+    pieces = max(knots.size - 1, 1)
+    total = min(max(POINTS_PER_SEGMENT * pieces, MIN_GRID_POINTS), GRID_POINTS)
+    per = max(PER_SEGMENT, int(np.ceil(total / pieces)))
     frac = np.arange(per) / per
+    if cosine:
+        frac = (1 - np.cos(np.pi * frac)) / 2
     inner = (knots[:-1, None] + np.diff(knots)[:, None] * frac[None, :]).ravel()
     grid = np.concatenate([inner, [knots[-1]]])
     return grid, np.arange(0, grid.size, per)
@@ -55,102 +100,20 @@ def _stop_knots(curves: PathCurves, grid: np.ndarray, knot_idx: np.ndarray) -> n
     """Grid indices of knots where some channel's velocity jumps (the path must stop there)."""
     stops = []
     for c in curves.channels:
-        for k in range(1, c.segments):
-            left, right = c.one_sided(k, 1, "left")[0], c.one_sided(k, 1, "right")[0]
-            if abs(right - left) > 1e-9 * max(abs(left), abs(right), 1e-300):
-                stops.append(int(np.argmin(np.abs(grid - c.breakpoints[k]))))
+        if c.segments < 2:
+            continue
+        if type(c) is PiecewiseCubic:  # one-sided rates at every inner knot at once
+            co, h = c.coeffs[:, :-1, 0], np.diff(c.breakpoints)[:-1]
+            left = (3 * co[0] * h + 2 * co[1]) * h + co[2]
+            right = c.coeffs[2, 1:, 0]
+        else:
+            ks = range(1, c.segments)
+            left = np.array([c.one_sided(k, 1, "left")[0] for k in ks])
+            right = np.array([c.one_sided(k, 1, "right")[0] for k in ks])
+        jump = np.abs(right - left) > 1e-9 * np.maximum(np.maximum(abs(left), abs(right)), 1e-300)
+        for b in c.breakpoints[1:-1][jump]:
+            stops.append(int(np.argmin(np.abs(grid - b))))
     return np.array(sorted(set(stops)), dtype=int)
-
-
-def _bounds(curves: PathCurves, grid: np.ndarray):
-    """Per grid point: x cap (N+1,), and the affine u'' bounds a (N+1, C), B (N+1, C) with
-    a x - B <= u'' <= a x + B for the channels that constrain u'' (B = inf elsewhere)."""
-    path = curves.path
-    q1 = curves.evaluate(grid, 1)
-    q2 = curves.evaluate(grid, 2)
-    n, chans = q1.shape
-    span = curves.interval[1] - curves.interval[0]
-    cap = np.full(n, (1e6 * span) ** 2)  # nothing moves: pass in (almost) no time
-    a = np.zeros((n, chans))
-    b = np.full((n, chans), np.inf)
-    scale = np.max(np.abs(q1), axis=0) + 1e-300
-    for i, ch in enumerate(path.channels):
-        lim = ch.limits
-        moving = np.abs(q1[:, i]) > 1e-12 * scale[i]
-        if lim.velocity is not None:
-            with np.errstate(divide="ignore"):
-                v_cap = np.where(moving, (lim.velocity / np.abs(q1[:, i])) ** 2, np.inf)
-            cap = np.minimum(cap, v_cap)
-        if lim.acceleration is not None:
-            acc = lim.acceleration
-            with np.errstate(divide="ignore", invalid="ignore"):
-                a[:, i] = np.where(moving, -q2[:, i] / q1[:, i], 0.0)
-                b[:, i] = np.where(moving, acc / np.abs(q1[:, i]), np.inf)
-                still_cap = np.where(~moving & (q2[:, i] != 0), acc / np.abs(q2[:, i]), np.inf)
-            cap = np.minimum(cap, still_cap)
-    # x where the u'' interval is non-empty: a_i x - B_i <= a_j x + B_j for every pair
-    diff = a[:, :, None] - a[:, None, :]
-    summ = b[:, :, None] + b[:, None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pair = np.where(diff > 0, summ / diff, np.inf)
-    cap = np.minimum(cap, pair.reshape(n, -1).min(axis=1))
-    return cap, a, b
-
-
-def _passes(grid: np.ndarray, cap: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """x = u'^2 (N+1,) of the fastest profile from rest to rest under the bounds.
-
-    On interval k, u'' = (x[k+1] - x[k]) / (2 du) must satisfy the acceleration bounds at both
-    of its ends (collocating at one end only lets a channel whose q_u vanishes there escape).
-
-    Each pass is a recurrence over the grid. The coefficients of every bound are computed for the
-    whole grid at once (a bound that does not apply becomes +inf, which no minimum takes), so the
-    loop only takes minima of a few floats: the same operations on the same numbers as bound by
-    bound, hence the same x, without numpy's per-call cost on arrays of a few channels."""
-    n = grid.size
-    inf = np.inf
-    two = (2 * np.diff(grid))[:, None]  # (N, 1): 2 du of interval k
-    fin0, fin1 = np.isfinite(b[:-1]), np.isfinite(b[1:])  # the bounds at k and at k+1
-    with np.errstate(invalid="ignore", over="ignore"):
-        slope0 = 1 + two * a[:-1]  # lower bound at k: x (1 + 2du a_k) <= x1 + 2du B_k
-        tb0 = two * b[:-1]
-        slope1 = 1 - two * a[1:]  # bounds at k+1: x1 (1 - 2du a') <= x + 2du B' (and below)
-        tb1 = two * b[1:]
-    use0 = fin0 & (slope0 > 0)
-    use1 = fin1 & (slope1 > 0)
-    # backward: the largest x from which the path can still stop at the end
-    lower0 = list(
-        zip(np.where(use0, tb0, inf).tolist(), np.where(use0, slope0, 1.0).tolist(), strict=True)
-    )
-    lower1 = list(
-        zip(np.where(fin1, slope1, 1.0).tolist(), np.where(fin1, tb1, inf).tolist(), strict=True)
-    )
-    back = cap.tolist()
-    back[-1] = 0.0
-    for k in range(n - 2, -1, -1):
-        nxt = back[k + 1]
-        (tb, s), (f, tc) = lower0[k], lower1[k]
-        best = min(back[k], min([(nxt + t) / d for t, d in zip(tb, s, strict=True)]))
-        best = min(best, min([nxt * g + t for g, t in zip(f, tc, strict=True)]))
-        back[k] = max(best, 0.0)
-    # forward: the largest x reachable from rest
-    upper0 = list(
-        zip(np.where(fin0, a[:-1], 0.0).tolist(), np.where(fin0, b[:-1], inf).tolist(), strict=True)
-    )
-    upper1 = list(
-        zip(np.where(use1, tb1, inf).tolist(), np.where(use1, slope1, 1.0).tolist(), strict=True)
-    )
-    two_l = two[:, 0].tolist()
-    x = [0.0] * n
-    for k in range(n - 1):
-        xk = x[k]
-        (ak, bk), (tb, s) = upper0[k], upper1[k]
-        reach = min(
-            back[k + 1], xk + two_l[k] * min([p * xk + q for p, q in zip(ak, bk, strict=True)])
-        )
-        reach = min(reach, min([(xk + t) / d for t, d in zip(tb, s, strict=True)]))
-        x[k + 1] = max(0.0, reach)
-    return np.array(x)
 
 
 def _law_from_profile(grid: np.ndarray, x: np.ndarray, start_s: float) -> PiecewiseCubic:
@@ -274,14 +237,14 @@ def _timing_key(path) -> str:
     return "timing" if path.timing.mode == "fastest" else ""
 
 
-def _check_samples(curves, law: PiecewiseCubic, rate_hz: float, fine: np.ndarray, factor):
+def _check_samples(curves, law: PiecewiseCubic, rate_hz: float):
     """Refuse a fastest law too long to sample at rate_hz, naming the limits that make it so."""
     t0, t1 = law.interval
     if (t1 - t0) * rate_hz < MAX_SAMPLES:
         return
     path = curves.path
     scaled = RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
-    peaks = _peaks_at(scaled, t0 + (fine - fine[0]) * factor)
+    peaks = _peaks_at(scaled, _fine_times(law, rate_hz))
     binding, key = [], _timing_key(path)
     for i, ch in enumerate(path.channels):
         for kind, nu in DERIVATIVE_ORDER.items():
@@ -297,6 +260,51 @@ def _check_samples(curves, law: PiecewiseCubic, rate_hz: float, fine: np.ndarray
     )
 
 
+def exact_bounds(curves: PathCurves) -> bool:
+    """Whether `topp_bounds` is exact for these curves (every channel piecewise cubic)."""
+    return all(type(c) is PiecewiseCubic for c in curves.channels)
+
+
+def velocity_acceleration_profile(curves: PathCurves, grid: np.ndarray, cap: np.ndarray):
+    """x = u'^2 (N+1,) of the fastest profile whose velocity and acceleration keep every limit
+    on the whole of every grid interval (`topp_bounds`), and how many repairs it took.
+
+    The passes are exact for the bounds, so a profile that exceeds one (by the ratio r > 1 on
+    interval k) is a matter of rounding or of a degenerate interval: then the caps at both ends
+    of k are lowered to x / r, which keeps that bound, and the passes run again, so a violation
+    is repaired where it happens. The bounds are homogeneous in x: a profile still outside after
+    MAX_REPAIRS rounds is divided by its worst ratio."""
+    planes = interval_halfplanes(curves, grid)
+    cap = cap.copy()
+    for repairs in range(MAX_REPAIRS):
+        x = reach(planes, cap)
+        ratio = planes.ratio(x)
+        bad = np.flatnonzero(ratio > 1.0 + REPAIR_TOLERANCE)
+        if bad.size == 0:
+            return x, repairs
+        np.minimum.at(cap, bad, x[bad] / ratio[bad])
+        np.minimum.at(cap, bad + 1, x[bad + 1] / ratio[bad])
+    return x / max(float(ratio.max()), 1.0), MAX_REPAIRS
+
+
+def _scaled_to_fit(curves: PathCurves, law: PiecewiseCubic, rate_hz: float, fine: bool):
+    """The law slowed (uniformly in time) until it keeps every limit: first on times that scale
+    with it (`fine`), then on its samples at rate_hz; None if that does not converge."""
+    path, u_interval = curves.path, curves.interval
+    if fine:
+        curve = RetimedCurve(curves, ParameterLaw(law, u_interval), "fastest")
+        _, factor = _worst_ratio(path, curve, _fine_times(law, rate_hz), rate_hz)
+        law = scale_time(law, factor * (1 + FINE_MARGIN))
+    _check_samples(curves, law, rate_hz)
+    for _ in range(20):
+        curve = RetimedCurve(curves, ParameterLaw(law, u_interval), "fastest")
+        worst, factor = _worst_ratio(path, curve, None, rate_hz)
+        if worst <= 1.0:
+            return curve
+        law = scale_time(law, factor * (1 + 1e-10))
+    return None  # pragma: no cover - the scaling converges in a few steps
+
+
 def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     """The fastest retimed path within every channel's velocity, acceleration and jerk limits,
     verified on its samples at `rate_hz` (see the module docstring)."""
@@ -304,48 +312,48 @@ def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     why = nothing_to_time_by(path.channels)
     if why:
         raise path.error(_timing_key(path), f"fastest timing: {why}")
-    grid, knot_idx = _grid(curves)
-    cap, a, b = _bounds(curves, grid)
+    u_interval = curves.interval
+    jerked = [c for c in path.channels if c.limits.jerk is not None]
+    rate = constant_rates(curves) if jerked else None
+    line = line_law(curves, rate) if rate is not None else None
+    if line is not None:  # a straight line: the 7-segment profile is optimal
+        curve = _scaled_to_fit(curves, line, rate_hz, fine=False)
+        if curve is not None:
+            return curve
+    grid, knot_idx = _grid(curves, cosine=not jerked)
+    cap = np.full(grid.size, (1e6 * (u_interval[1] - u_interval[0])) ** 2)
     cap[0] = cap[-1] = 0.0
     cap[_stop_knots(curves, grid, knot_idx)] = 0.0
-    x = _passes(grid, cap, a, b)
-    base = _law_from_profile(grid, x, curves.interval[0])
-    u_interval = curves.interval
-    jerks = [
-        (c.limits.acceleration or np.inf, c.limits.jerk)
-        for c in path.channels
-        if c.limits.jerk is not None
-    ]
-    candidates = [base]
-    if jerks:
-        peak = max(float(np.max(np.abs(base.coeffs[1]))) * 2, 1e-300)  # max |u''|
-        q1 = np.max(np.abs(curves.evaluate(grid, 1)), axis=0)
+    x, _ = velocity_acceleration_profile(curves, grid, cap)
+    base = _law_from_profile(grid, x, u_interval[0])
+    if not jerked:
+        if exact_bounds(curves):  # within every limit everywhere by construction
+            _check_samples(curves, base, rate_hz)
+            return RetimedCurve(curves, ParameterLaw(base, u_interval), "fastest")
+        candidates = [base]
+    else:
+        # the time each channel's jerk needs to reverse its acceleration q_u u'' where it is
+        u_acc = np.abs(np.diff(x)) / (2 * np.diff(grid))
+        q1 = np.abs(curves.evaluate(grid[:-1], 1))
         ramp = max(
-            2 * peak * q1[path.index_of(c.name)] / c.limits.jerk
-            for c in path.channels
-            if c.limits.jerk is not None
+            2 * float(np.max(q1[:, path.index_of(c.name)] * u_acc)) / c.limits.jerk for c in jerked
         )
         ramp = max(ramp, 1e-6 * (base.interval[1] - base.interval[0]))
-        candidates = [moving_average(base, ramp * f) for f in (0.25, 0.5, 1.0, 2.0)]
-    best = None
+        candidates = [moving_average(base, ramp * f) for f in SMOOTHING_WIDTHS]
+    if len(candidates) > 1:
+        candidates.sort(key=lambda law: _estimated_duration(curves, law, rate_hz))
     for law in candidates:
-        # one exact scaling on times that scale with the law, then verify on the real samples
-        curve = RetimedCurve(curves, ParameterLaw(law, u_interval), "fastest")
-        fine = _fine_times(law, rate_hz)
-        _, factor = _worst_ratio(path, curve, fine, rate_hz)
-        law = scale_time(law, factor)
-        _check_samples(curves, law, rate_hz, fine, factor)
-        for _ in range(20):
-            curve = RetimedCurve(curves, ParameterLaw(law, u_interval), "fastest")
-            worst, factor = _worst_ratio(path, curve, None, rate_hz)
-            if worst <= 1.0:
-                break
-            law = scale_time(law, factor * (1 + 1e-10))
-        else:
-            continue
-        duration = law.interval[1] - law.interval[0]
-        if best is None or duration < best[0]:
-            best = (duration, curve)
-    if best is None:  # pragma: no cover - the scaling converges in a few steps
-        raise InputError("the fastest time law did not converge within the limits")
-    return best[1]
+        curve = _scaled_to_fit(curves, law, rate_hz, fine=True)
+        if curve is not None:
+            return curve
+    raise InputError(  # pragma: no cover - the scaling converges in a few steps
+        "the fastest time law did not converge within the limits"
+    )
+
+
+def _estimated_duration(curves: PathCurves, law: PiecewiseCubic, rate_hz: float) -> float:
+    """The law's duration once scaled to fit, estimated on a quarter of its fine times (to
+    rank the candidate smoothings; only the best one is fitted on all of them)."""
+    curve = RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
+    _, factor = _worst_ratio(curves.path, curve, _fine_times(law, rate_hz)[::4], rate_hz)
+    return (law.interval[1] - law.interval[0]) * factor

@@ -428,6 +428,7 @@ class GrblDevice(PtyDevice):
             self._alarm(2, critical=True)  # no reply: grbl resets before answering this line
             return
         self.modal.position_mm = list(move.target_mm)
+        self.stamp()
         self.pending = (text, move, False)
         self._try_plan()
 

@@ -190,12 +190,14 @@ class MaestroDevice(PtyDevice):
                 return
             value = data[1] | (data[2] << 7)
             if command == 0x84:
+                self.stamp()
                 channel.set_target(value)
             elif command == 0x87:
                 channel.speed = value
             else:
                 channel.accel = min(value, 255)
         elif command == 0x9F:
+            self.stamp()
             count, first = data[0], data[1]
             for offset in range(count):
                 channel = self._channel(first + offset)

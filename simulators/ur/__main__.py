@@ -26,6 +26,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--hand", metavar="SPEC", default="off",
                         help='a hand moves the arm in teach mode (for `motionpath record`): '
                         '"on", or e.g. "noise=0.6,seed=1" (simulators/hand.py)')
+    parser.add_argument("--stamps", metavar="FILE", default=None,
+                        help="at exit, write the receipt time of every servoJ/servoL to FILE "
+                        "(one per line, seconds on the host's monotonic clock)")
     args = parser.parse_args(argv)
     try:
         q = parse_q(args.q) if args.q else tuple(DEFAULT_Q_RAD)
@@ -39,8 +42,16 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: controller.request_stop())
+    if args.stamps:
+        controller.stamps = []
     print(host, flush=True)
-    controller.run()
+    try:
+        controller.run()
+    finally:
+        if args.stamps:
+            with open(args.stamps, "w", encoding="utf-8") as f:
+                f.write("# servoJ/servoL receipt times, s on the host's monotonic clock\n")
+                f.writelines(f"{t:.9f}\n" for t in controller.stamps or [])
     return 0
 
 

@@ -158,6 +158,10 @@ _FLOAT_OFFSET = re.compile(r"global\s+reg_offset_float\s*=\s*(\d+)")
 class Controller:
     """The simulated controller; ``bind()`` then ``run()`` in its own process."""
 
+    #: receipt times (host monotonic clock, s) of each servoJ/servoL, when asked (``--stamps``)
+    stamps: list[float] | None = None
+    _input_rx_s = 0.0  # when the input package being handled arrived
+
     def __init__(self, config: ControllerConfig) -> None:
         self.config = config
         self.version = config.version_tuple()
@@ -407,6 +411,7 @@ class Controller:
         now_s = time.monotonic()
         for name in written:
             self.updated_s[name] = now_s
+        self._input_rx_s = now_s
         self._record_command(written)
 
     def _record_command(self, written: dict[str, object]) -> None:
@@ -428,6 +433,8 @@ class Controller:
             self.moves.append({"name": name, "speed": values[6], "acceleration": values[7]})
         if cmd in (15, 16, 33, 34) and values and len(self.stops) < 1000:
             self.stops.append({"name": name, "deceleration": values[0]})
+        if cmd in (11, 24) and self.stamps is not None:  # servoJ, servoL: when it came
+            self.stamps.append(self._input_rx_s)
         if cmd in MOTION_IDS:
             script.motion_commands += 1
             if script.watchdog_hz <= 0:

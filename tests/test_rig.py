@@ -1,0 +1,442 @@
+"""Rigs (issue 20): several devices playing one move in lockstep, on loopback devices and a
+manual clock (fast; the simulators' end-to-end runs are in tests/test_rig_sim.py).
+
+The rig file's errors name file:line:col; every device is checked against its own limits before
+anything opens; the devices sample one timeline at their own rates; the approach moves arrive
+together; a fault on one device stops every device (the faulted one at once, the others
+decelerated within their limits); a stop request decelerates all; frames fire one hook per frame
+once every device is still.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionpath.devices.log import read_log
+from motionpath.devices.pacing import ManualClock
+from motionpath.devices.registry import create_device
+from motionpath.devices.rig import (
+    RigFaultError,
+    RigFrameRunner,
+    RigStreamer,
+    plan_rig,
+    stream_rig,
+)
+from motionpath.devices.rigskew import receipt_skew, receipts
+from motionpath.errors import LimitExceededError, PathFileError
+from motionpath.io.pathfile import load_path
+from motionpath.io.rigfile import load_rig_file, parse_rig_file
+from motionpath.model.device import StopMode
+from tests.helpers import CONFIGS, main_cli
+
+RIGS = CONFIGS / "rigs"
+
+PATH = """\
+name: three channels
+interpolation: {type: natural, ends: clamped}
+fps: 10
+channels:
+  slide: {unit: mm, limits: {position: [0, 500], velocity: 200, acceleration: 400}}
+  pan: {unit: deg, limits: {position: [-90, 90], velocity: 60, acceleration: 120}}
+  focus: {unit: deg, limits: {position: [-80, 80], velocity: 60, acceleration: 120}}
+keyframes:
+  - {t: 0, slide: 10, pan: -10, focus: 5}
+  - {t: 2, slide: 100, pan: 20, focus: 25}
+"""
+
+LOOP_AXIS = "{axis: %d, unit: %s, limits: {velocity: %g, acceleration: %g}}"
+
+
+def rig_text(slider_rate=25, head_rate=200, focus_rate=50, extra="", slider_settings="{}"):
+    return textwrap.dedent(f"""\
+        name: loop-rig
+        devices:
+          slider:
+            driver: loopback
+            rate: {slider_rate}
+            on_fault: torque_off
+            settings: {slider_settings}
+            axes:
+              slide: {{axis: 0, unit: mm, limits: {{velocity: 300, acceleration: 500}}}}
+          head:
+            driver: loopback
+            rate: {head_rate}
+            settings: {{start: {{pan: 30}}}}
+            axes:
+              pan: {{axis: 0, unit: deg, limits: {{velocity: 100, acceleration: 300}}}}
+          focus:
+            driver: loopback
+            rate: {focus_rate}
+            axes:
+              focus: {{axis: 0, unit: deg, limits: {{velocity: 100, acceleration: 300}}}}
+        {extra}""")
+
+
+@pytest.fixture
+def path(tmp_path):
+    f = tmp_path / "move.yaml"
+    f.write_text(PATH)
+    return load_path(f)
+
+
+def rig_of(tmp_path: Path, text: str):
+    f = tmp_path / "rig.yaml"
+    f.write_text(text)
+    return load_rig_file(f)
+
+
+def run_rig(tmp_path, path, rig, *, clock=None, before=None):
+    plan, _ = plan_rig(path, rig)
+    devices = [create_device(m.config) for m in plan.members]
+    from motionpath.devices.log import StreamLog
+
+    log = StreamLog(tmp_path / "run.csv", plan.channels, plan.units, plan.rate_hz,
+                    meta={"rig": ";".join(f"{m.name}={','.join(m.plan.channels)}"
+                                          for m in plan.members),
+                          "rates_hz": ";".join(f"{m.name}={m.plan.rate_hz:g}"
+                                               for m in plan.members)})  # fmt: skip
+    clock = clock or ManualClock()
+    runner = RigStreamer(devices, plan, clock=clock, log=log)
+    if before is not None:
+        before(runner, clock)
+    return plan, devices, runner, runner.run
+
+
+def device_rows(log, channels):
+    """(time_s, sample, values) of the commands of the device sending `channels`."""
+    cols = [log.channels.index(c) for c in channels]
+    t, s, v = log.commanded
+    mine = np.all(np.isfinite(v[:, cols]), axis=1)
+    others = [i for i in range(len(log.channels)) if i not in cols]
+    assert np.all(np.isnan(v[mine][:, others]))  # a row holds one device's channels only
+    return t[mine], s[mine], v[mine][:, cols]
+
+
+# ----- the rig file -------------------------------------------------------------------------------
+
+
+def test_example_rigs_read_with_every_device_and_its_own_axes():
+    rig = load_rig_file(RIGS / "slider-head-focus.yaml")
+    assert [(m.name, m.config.channels) for m in rig.members] == [
+        ("slider", ("slide",)), ("head", ("pan", "tilt")), ("focus", ("focus",))]  # fmt: skip
+    assert rig.member("slider").config.driver == "grbl"
+    assert rig.member("slider").config.rate_hz == 25  # the device file's own rate
+    ur = load_rig_file(RIGS / "ur-focus.yaml")
+    assert ur.member("arm").config.port == "sim:ur"  # replaced by the rig entry
+    assert ur.member("arm").config.feedback_every == 5
+    assert ur.member("arm").config.settings["controller"] == "e-series"  # the file's own
+    frames = load_rig_file(RIGS / "stop-motion.yaml")
+    head = frames.member("head").config
+    assert head.settings["pulse_rate"] == {"pan": 2000, "tilt": 800}  # one setting replaced
+    assert head.settings["baud"] == 57600  # the others kept
+
+
+def test_a_channel_sent_to_two_devices_is_an_error_at_its_line():
+    text = rig_text().replace("focus: {axis: 0, unit: deg", "pan: {axis: 0, unit: deg")
+    with pytest.raises(PathFileError) as err:
+        parse_rig_file(text, "rig.yaml")
+    loc = err.value.location
+    pan_lines = [i + 1 for i, ln in enumerate(text.splitlines()) if ln.strip().startswith("pan:")]
+    assert len(pan_lines) == 2
+    assert (loc.file, loc.line) == ("rig.yaml", pan_lines[1])  # the second device's axis
+    assert "'pan' is already sent to device 'head'" in str(err.value)
+
+
+def test_a_path_channel_sent_to_no_device_is_an_error_unless_left_out(tmp_path, path):
+    text = rig_text()
+    text = text[: text.index("  focus:\n")]  # the focus device left off
+    rig = rig_of(tmp_path, text)
+    with pytest.raises(PathFileError) as err:
+        plan_rig(path, rig)
+    assert err.value.location.line == 2  # `devices:`
+    assert "'focus' sent to no device" in str(err.value) and "leave_out" in str(err.value)
+    left = rig_of(tmp_path, text + "leave_out: [focus]\n")
+    plan, _ = plan_rig(path, left)
+    assert plan.channels == ("slide", "pan")
+
+
+def test_leave_out_must_name_a_path_channel_no_device_sends(tmp_path, path):
+    with pytest.raises(PathFileError) as err:
+        parse_rig_file(rig_text(extra="leave_out: [pan]\n"), "rig.yaml")
+    assert err.value.location.line == 21 and "sent to device 'head'" in str(err.value)
+    rig = rig_of(tmp_path, rig_text(extra="leave_out: [zoom]\n"))
+    with pytest.raises(PathFileError) as err:
+        plan_rig(path, rig)
+    assert err.value.location.line == 21 and "'zoom' is not a channel" in str(err.value)
+
+
+def test_only_picks_axes_of_a_device_file_and_names_a_wrong_one(tmp_path):
+    dev = CONFIGS / "devices" / "sim-grbl-slider.yaml"
+    rig = parse_rig_file(f"devices:\n  s: {{file: {dev}, only: [slide, pan]}}\n", "r.yaml")
+    assert rig.members[0].config.channels == ("slide", "pan")
+    with pytest.raises(PathFileError) as err:
+        parse_rig_file(f"devices:\n  s: {{file: {dev}, only: [slide, zoom]}}\n", "r.yaml")
+    assert (err.value.location.line, err.value.location.col) == (2, 6 + len(str(dev)) + 23)
+    assert "'zoom' is not an axis" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "text, line, words",
+    [
+        ("name: x\n", 1, "missing `devices:`"),
+        ("devices:\n  a: nowhere.yaml\n", 2, "device file"),
+        ("devices: {}\n", 1, "`devices` is empty"),
+        ("devises: {}\n", 1, "unknown key 'devises'"),
+        ("devices:\n  a: {file: x.yaml, rat: 3}\n", 2, "unknown key 'rat'"),
+        ("devices:\n  a: {driver: loopback}\n", 2, "missing `axes:`"),
+        (
+            "devices:\n  a: {driver: loopback, axes: {x: {axis: 0}}}\nleave_out: x\n",
+            3,
+            "leave_out must be a list",
+        ),
+    ],
+)
+def test_bad_rig_files_name_file_line_col(text, line, words):
+    with pytest.raises(PathFileError) as err:
+        parse_rig_file(text, "bad-rig.yaml")
+    assert err.value.location.file == "bad-rig.yaml" and err.value.location.line == line
+    assert words in str(err.value)
+
+
+def test_the_command_reports_a_bad_rig_file_at_its_line_with_status_2(tmp_path):
+    bad = tmp_path / "rig.yaml"
+    bad.write_text("devices:\n  a: {driver: loopback, rate: fast, axes: {slide: {axis: 0}}}\n")
+    status, _, err = main_cli("stream", CONFIGS / "slider-head-focus.yaml", "--rig", bad)
+    assert status == 2
+    assert f"{bad}:2:" in err and "Traceback" not in err
+    status, _, err = main_cli("stream", CONFIGS / "slider-head-focus.yaml")
+    assert status == 2 and "--device DEVICE.yaml or --rig RIG.yaml" in err
+
+
+# ----- one pre-flight per device ------------------------------------------------------------------
+
+
+def test_each_device_is_checked_against_its_own_limits_before_anything_opens(tmp_path, path):
+    tight = rig_text().replace(
+        "pan: {axis: 0, unit: deg, limits: {velocity: 100, acceleration: 300}}",
+        "pan: {axis: 0, unit: deg, limits: {velocity: 10, acceleration: 300}}",
+    )
+    with pytest.raises(LimitExceededError) as err:
+        stream_rig(path, rig_of(tmp_path, tight), dry_run=True, log_path=str(tmp_path / "l.csv"))
+    assert str(err.value).startswith("device head: pan velocity")
+    assert "nothing was moved" in str(err.value)
+    assert not (tmp_path / "l.csv").exists()  # refused before the log, before any device
+
+
+def test_the_devices_sample_one_timeline_each_at_its_own_rate(tmp_path, path):
+    plan, devices, runner, run = run_rig(tmp_path, path, rig_of(tmp_path, rig_text()))
+    result = run()
+    assert result.outcome == "completed"
+    assert plan.offsets_s.size == 401  # 2 s on the 200 Hz grid of the fastest device
+    log = read_log(tmp_path / "run.csv")
+    for name, channels, rate in (("slider", ["slide"], 25), ("head", ["pan"], 200),
+                                 ("focus", ["focus"], 50)):  # fmt: skip
+        t, s, v = device_rows(log, channels)
+        path_rows = s >= 0
+        n = 2 * int(rate) + 1
+        assert result.path_samples_sent[name] == n
+        assert np.array_equal(s[path_rows], np.arange(n))
+        # sample k at k / rate after the path start, on the one clock
+        start = t[path_rows][0]
+        np.testing.assert_allclose(t[path_rows] - start, np.arange(n) / rate, atol=1e-4)
+        # the values are the path's, sampled at the device's own times
+        from motionpath.checks.preflight import preflight
+
+        member = next(m for m in plan.members if m.name == name)
+        report = preflight(path, member.config, rate_hz=rate)
+        np.testing.assert_allclose(v[path_rows], report.positions)
+    # the devices' first path samples went out at one deadline
+    starts = [device_rows(log, c)[0][device_rows(log, c)[1] >= 0][0] for c in
+              (["slide"], ["pan"], ["focus"])]  # fmt: skip
+    assert max(starts) - min(starts) < 1e-4
+
+
+def test_the_approach_moves_arrive_together(tmp_path, path):
+    plan, devices, runner, run = run_rig(tmp_path, path, rig_of(tmp_path, rig_text()))
+    run()
+    log = read_log(tmp_path / "run.csv")
+    ends = []
+    for channels, limits in ((["slide"], (300 * 0.25, 500 * 0.25)),
+                             (["pan"], (100 * 0.25, 300 * 0.25))):  # fmt: skip
+        t, s, v = device_rows(log, channels)
+        approach = s < 0
+        ta, va = t[approach], v[approach][:, 0]
+        ends.append(ta[-1])
+        vel = np.diff(va) / np.diff(ta)
+        assert np.max(np.abs(vel)) <= limits[0] * 1.001  # within its speed fraction
+    # the head moves 40 deg, the slider 10 mm: the slider's move is stretched to the head's
+    assert abs(ends[0] - ends[1]) <= 1 / 25 + 1e-9  # within one period of the slower device
+    head = devices[1].sent[0]
+    assert head[0] != 30.0  # it started where it was (30) and moved
+
+
+def test_a_fault_on_one_device_stops_all_the_faulted_one_at_once(tmp_path, path):
+    text = rig_text(slider_settings="{fail_after_sends: 10}")
+    with pytest.raises(RigFaultError) as err:
+        _, devices, runner, run = run_rig(tmp_path, path, rig_of(tmp_path, text))
+        run()
+    assert err.value.device == "slider"
+    log = read_log(tmp_path / "run.csv")
+    assert log.end.startswith("fault: device slider faulted first: loopback: hardware error")
+    events = " | ".join(log.events)
+    assert "slider: stopped at once; device left torque_off" in events
+    assert "decelerating head, focus to rest within their limits" in events
+    assert "head: decelerated to rest" in events and "focus: decelerated to rest" in events
+    # each device left as its own file says after a fault
+    slider, head, focus = (
+        runner.members[0].device,
+        runner.members[1].device,
+        runner.members[2].device,
+    )
+    assert slider.stopped_with == StopMode.TORQUE_OFF
+    assert head.stopped_with == StopMode.HOLD and focus.stopped_with == StopMode.HOLD
+    # the others came to rest within their acceleration limits, not at once
+    for dev, acc in ((head, 300), (focus, 300)):
+        x = np.array(dev.sent)[:, 0]
+        rate = 200 if dev is head else 50
+        a = np.diff(x, 2) * rate**2
+        assert np.max(np.abs(a)) <= acc * 1.01
+        assert abs(x[-1] - x[-2]) < 1e-9  # at rest at the end
+
+
+def test_a_stop_request_decelerates_every_device_within_its_limits(tmp_path, path):
+    def stop_mid_path(runner, clock):
+        clock.call_at(4.0, runner.request_stop)  # after the ~2.2 s approach, mid-path
+
+    _, devices, runner, run = run_rig(tmp_path, path, rig_of(tmp_path, rig_text()),
+                                      before=stop_mid_path)  # fmt: skip
+    result = run()
+    assert result.outcome == "interrupted"
+    log = read_log(tmp_path / "run.csv")
+    assert "a stop request: decelerating slider, head, focus" in " | ".join(log.events)
+    for dev, rate, acc in zip(devices, (25, 200, 50), (500, 300, 300), strict=True):
+        x = np.array(dev.sent)[:, 0]
+        a = np.diff(x, 2) * rate**2
+        assert np.max(np.abs(a[-20:])) <= acc * 1.01
+        assert abs(x[-1] - x[-2]) < 1e-9
+        assert dev.stopped_with == StopMode.HOLD
+    for name, n in result.path_samples_sent.items():
+        assert 0 < n < {"slider": 51, "head": 401, "focus": 101}[name]
+
+
+def test_dry_run_of_the_example_rig_needs_no_simulator(tmp_path):
+    log_file = tmp_path / "dry.csv"
+    rig = RIGS / "slider-head-focus.yaml"
+    status, _, err = main_cli(
+        "stream", CONFIGS / "slider-head-focus.yaml", "--rig", rig, "--dry-run", "--log", log_file
+    )
+    assert status == 0, err
+    assert "started simulator" not in err
+    log = read_log(log_file)
+    assert log.end == "completed" and log.channels == ("slide", "pan", "tilt", "focus")
+    assert log.meta["rates_hz"] == "slider=25;head=200;focus=50"
+    assert "head: 601 of 601 samples at 200 Hz" in err
+
+
+# ----- frames -----------------------------------------------------------------------------------
+
+
+def test_frames_move_every_device_then_fire_the_hook_once(tmp_path, path):
+    rig = rig_of(tmp_path, rig_text())
+    plan, _ = plan_rig(path, rig, frames=True)
+    devices = [create_device(m.config) for m in plan.members]
+    seen = []
+
+    def hook(frame, time_s):
+        # every device is at the frame when the camera fires
+        for dev, part in zip(devices, plan.members, strict=True):
+            np.testing.assert_allclose(dev.read_positions(), part.plan.positions[frame])
+        seen.append(frame)
+
+    runner = RigFrameRunner(devices, plan, hook=hook, clock=ManualClock())
+    result = runner.run()
+    assert result.outcome == "completed" and result.frames_shot == 21  # 2 s at 10 fps
+    assert seen == list(range(21))
+
+
+def test_a_failing_device_in_frame_mode_stops_every_device(tmp_path, path):
+    rig = rig_of(tmp_path, rig_text(slider_settings="{fail_after_sends: 30}"))
+    plan, _ = plan_rig(path, rig, frames=True)
+    devices = [create_device(m.config) for m in plan.members]
+    runner = RigFrameRunner(devices, plan, hook=lambda f, t: None, clock=ManualClock())
+    with pytest.raises(RigFaultError) as err:
+        runner.run()
+    assert err.value.device == "slider"
+    assert devices[0].stopped_with == StopMode.TORQUE_OFF
+    assert devices[1].stopped_with == StopMode.HOLD and devices[2].stopped_with == StopMode.HOLD
+
+
+# ----- skew -------------------------------------------------------------------------------------
+
+
+def test_receipts_match_each_send_to_its_own_however_late():
+    send = np.array([0.0, 1.0, 2.0, 3.0])
+    # the second arrives after the third send went out; one stamp before any send (an open)
+    stamps = np.array([-5.0, 0.1, 2.5, 2.6, 3.2])
+    np.testing.assert_allclose(receipts(send, stamps), [0.1, 2.5, 2.6, 3.2])
+    np.testing.assert_allclose(receipts(send, stamps[:3]), [0.1, 2.5, np.nan, np.nan])
+
+
+def test_skew_is_the_spread_of_receipts_of_one_deadline(tmp_path, path):
+    _, devices, runner, run = run_rig(tmp_path, path, rig_of(tmp_path, rig_text()))
+    run()
+    log = read_log(tmp_path / "run.csv")
+    zero = next(float(e.split("t=0 is ")[1].split()[0]) for e in log.events if "clock:" in e)
+    stamps = {}
+    for name, channels, delay in (("head", ["pan"], 0.001), ("focus", ["focus"], 0.003)):
+        t, _, _ = device_rows(log, channels)
+        stamps[name] = zero + t + delay  # each receipt `delay` after its send
+    skew = receipt_skew(log, stamps).summary()
+    assert skew["deadlines"] == 100  # focus's 101 samples on head's grid, but the last
+    # ManualClock: both sends of one deadline at (almost) one time, so the skew is the delays'
+    assert skew["p50_ms"] == pytest.approx(2.0, abs=0.01)
+    assert skew["max_ms"] == pytest.approx(2.0, abs=0.01)
+
+
+def test_after_a_stall_every_device_ramps_back_in_together_within_its_limits(tmp_path, path):
+    """A 40 ms stall of the host (the clock jumps during one of the head's sends): every device
+    held its goal, and the goals sent after it, from rest, keep every device's limits as finite
+    differences at its own period; the devices' path times stay in lockstep."""
+    rig = rig_of(tmp_path, rig_text())
+
+    def stall_once(runner, clock):
+        head = next(m for m in runner.members if m.name == "head")
+        send = head.device.send
+        count = {"n": 0}
+
+        def stalling(position):
+            send(position)
+            count["n"] += 1
+            if count["n"] == 150:  # well into the path
+                clock.advance(0.040)
+
+        head.device.send = stalling
+
+    plan, devices, runner, run = run_rig(tmp_path, path, rig, before=stall_once)
+    result = run()
+    assert result.outcome == "completed"
+    log = read_log(tmp_path / "run.csv")
+    assert any("ramped back in" in e for e in log.events)
+    for member in plan.members:
+        t, s, v = device_rows(log, list(member.plan.channels))
+        period = 1.0 / member.plan.rate_hz
+        # the goal in force at each of its period slots (the last one received), as the device
+        # holds it; a slot without a send is the stall, where nothing sent can help
+        slots = np.floor((t - t[0]) / period + 0.25).astype(int)
+        held = v[np.searchsorted(slots, np.arange(slots[-1] + 1), side="right") - 1]
+        quiet = np.setdiff1d(np.arange(held.shape[0]), slots)
+        assert quiet.size  # the stall is there
+        for lim_i, lim in enumerate(member.plan.limits):
+            for nu, kind in ((1, "velocity"), (2, "acceleration")):
+                d = np.diff(held[:, lim_i], nu) / period**nu  # row i spans slots i..i+nu
+                ends_quiet = np.zeros(d.size, bool)
+                for q in quiet:
+                    ends_quiet[max(0, q - nu) : q] = True
+                bound = getattr(lim, kind)
+                worst = np.abs(d[~ends_quiet]).max()
+                assert worst <= bound * (1 + 1e-9), (member.name, kind, worst, bound)
+        np.testing.assert_allclose(v[-1], member.plan.positions[-1])  # it got to the end
