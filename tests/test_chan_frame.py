@@ -191,3 +191,25 @@ def test_bad_units_write_nothing(tmp_path):
         "import", DATA / "missing.chan", "--fps", 24, "--units", "kg", "-o", tmp_path / "y.yaml"
     )
     assert status == 2 and "Traceback" not in err and "--units" in err, err
+
+
+@pytest.mark.parametrize(
+    "interpolation, family", [("linear", "slerp"), ("step", "step"), ("natural", "catmull-rom")]
+)
+def test_z_up_import_rotation_family_follows_the_channels(tmp_path, interpolation, family):
+    chan = tmp_path / "v.chan"
+    chan.write_text("1 0 1 2 10 20 30\n2 0.5 1 2 11 21 31\n3 1 1 2 12 22 32\n")
+    out = tmp_path / "v.yaml"
+    ok("import", chan, "--fps", 24, "--up", "z", "--interpolation", interpolation, "-o", out)
+    path = load_path(out)
+    assert path.rotations[0].interpolation.type == family
+    assert path.channel("tx").interpolation.type == interpolation
+    # the keys are the file's rows turned to Z up: position (x, -z, y), R -> W R W^-1
+    w = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    s = FrameSampler(path, 24)
+    t = np.array([1, 2, 3]) / 24
+    rows = np.loadtxt(chan)
+    np.testing.assert_allclose(s.channels(t)[:, :3], rows[:, 1:4] @ w.T, atol=1e-12)
+    got = [quat_matrix(q) for q in s.quats("camera", t)]
+    for m, row in zip(got, rows, strict=True):
+        np.testing.assert_allclose(m, w @ nuke_matrix(*row[4:7]) @ w.T, atol=1e-12)

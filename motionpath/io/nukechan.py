@@ -28,6 +28,8 @@ ROTATION_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 #: The default of Nuke's Camera (and Axis) node.
 NUKE_DEFAULT_ORDER = "ZXY"
 COLUMNS = ("tx", "ty", "tz", "rx", "ry", "rz")
+#: `import --up z`: the rotation group's family for the channels' (`--interpolation`).
+ROTATION_FAMILY = {"linear": "slerp", "step": "step"}
 
 
 def euler_sequence(order: str) -> str:
@@ -71,7 +73,8 @@ def chan_path_text(
     `frame: {up, units}`. ``up="y"`` keeps Nuke's axes: channels tx, ty, tz, rx, ry, rz as
     in the file. ``up="z"`` turns them into a Z-up path, as the glTF import does: positions
     (x, y, z)_nuke -> (x, -z, y), and the orientation R -> W R W^-1 as a rotation group
-    `camera` (quaternion keys, read as pan/tilt/roll: the camera looks along +Y, +Z up)."""
+    `camera` (quaternion keys, read as pan/tilt/roll: the camera looks along +Y, +Z up; slerp
+    for linear channels, step for step, else catmull-rom)."""
     from motionpath.io.frametable import keep_every
     from motionpath.io.gltf import Z_UP, metres_per
 
@@ -97,7 +100,7 @@ def chan_path_text(
                 "form": "quaternion",
                 "output": "pan-tilt-roll",
                 "degrees": True,
-                "interpolation": {"type": "slerp" if interpolation == "linear" else "catmull-rom"},
+                "interpolation": {"type": ROTATION_FAMILY.get(interpolation, "catmull-rom")},
             }
         }
     else:
