@@ -61,7 +61,6 @@ from motionpath.devices.frames import (
 from motionpath.devices.lifecycle import stop_on_signals
 from motionpath.devices.log import StreamLog, following_error
 from motionpath.devices.pacing import Clock, ManualClock, MonotonicClock, Pacer
-from motionpath.devices.rejoin import RejoinError, plan_timeline_rejoin
 from motionpath.devices.safety import check_position, plan_move, plan_stop
 from motionpath.devices.session import (
     check_opening,
@@ -825,12 +824,15 @@ class RigStreamer:
         while d < n:
             now = self.pacer.wait_until(offsets[d], self._idle)
             behind = now - (self.pacer.t0 + offsets[d])
-            if behind >= REJOIN_AFTER_S and d > 0:
-                # every device came to rest on the goal it held: ramp the one timeline back in
-                # from there (`rejoin.plan_timeline_rejoin`), never a jump to the row due now
-                self.missed += self.pacer.due_index(offsets, d, now) - d + 1
-                self._rejoin(seg, ptr, behind, interruptible, count)
-                return
+            if behind >= REJOIN_AFTER_S:
+                # every device held its goal; the timeline goes on from there. Not yet the
+                # single-device streamer's ramp back in (`rejoin.plan_rejoin`): the devices then
+                # resume at the path's speed from rest (docs/devices.md, rigs)
+                self.pacer.restart(self.pacer.t0 + behind)
+                self.missed += 1
+                self.event(f"stall: the process did not run for {1e3 * behind:.2f} ms; every "
+                           "device held its sample and the timeline goes on from there "
+                           f"({1e3 * behind:.2f} ms later)")  # fmt: skip
             due = self.pacer.due_index(offsets, d, now)
             if due > d:
                 self.missed += due - d
@@ -876,37 +878,6 @@ class RigStreamer:
         if d >= n:
             self.pacer.restart(self.pacer.t0 + float(offsets[-1]) + min(
                 m.period_s for m in members))  # fmt: skip
-
-    def _rejoin(self, seg: _Segment, ptr: dict, behind: float, interruptible: bool,
-                count: bool) -> None:  # fmt: skip
-        """After a stall of the host: each device holds its last goal; ramp the path time back
-        from rest, common to all (so they stay in lockstep), and run the rest of `seg` after
-        it. No ramp within the limits is a fault (the rig stays stopped)."""
-        going = [m for m in seg.rows if ptr[m] < seg.rows[m][1].size]
-        if not going:
-            return
-        held_s = [float(max(ptr[m] - 1, 0)) for m in going]
-        held = [m.last[1] if m.last is not None else seg.rows[m][0][0] for m in going]
-        try:
-            rej = plan_timeline_rejoin([seg.rows[m][0] for m in going], held_s,
-                                       [list(m.limits) for m in going],
-                                       [m.period_s for m in going], held)  # fmt: skip
-        except RejoinError as exc:
-            raise _Fault(going[0], exc) from None
-        self.event(f"stall: the process did not run for {1e3 * behind:.2f} ms; every device "
-                   f"held its goal; the timeline was ramped back in over {rej.ramp_s:.3f} s "
-                   f"within every device's limits; the rest runs {1e3 * rej.behind_s:.1f} ms "
-                   "later than planned besides the stall")  # fmt: skip
-        parts = {}
-        for i, m in enumerate(going):
-            samples = seg.rows[m][2]
-            s = rej.s[i]
-            idx = np.clip(np.floor(s + 1e-9).astype(int), 0, samples.size - 1)
-            # ramp rows are no path sample; after it each row is its sample at or before
-            marks = np.where(np.arange(s.size) < rej.ramp_rows[i], -1, samples[idx])
-            parts[m] = (rej.rows[i], rej.times_s[i], marks.astype(int))
-        self.pacer.restart(self.clock.now())
-        self._segment(_grid_segment(parts), interruptible, count)
 
     def _report(self, d: int, n: int) -> None:
         if self.on_status is None:
