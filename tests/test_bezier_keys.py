@@ -365,6 +365,7 @@ def test_groups_arc_length_and_retiming_on_bezier_channels():
     assert report.retimed and report.ok
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_plot_and_stream_dry_run_on_the_example(tmp_path):
     from tests.helpers import main_cli
 

@@ -241,6 +241,7 @@ def test_an_unknown_extension_is_refused_unless_format_is_given(tmp_path):
     assert out.read_text().startswith("t,pan,tilt")
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_plot_show_without_a_display_fails_or_writes_the_file(tiny, tmp_path, monkeypatch):
     import matplotlib
 
@@ -398,7 +399,10 @@ def test_busy_says_what_runs_on_a_terminal_and_nothing_elsewhere():
     assert piped.getvalue() == ""
 
 
-@pytest.mark.parametrize("command", [["check"], ["plot", "-o", "x.png", "--dpi", "20"]])
+@pytest.mark.parametrize(
+    "command",
+    [["check"], pytest.param(["plot", "-o", "x.png", "--dpi", "20"], marks=pytest.mark.slow)],
+)
 def test_check_and_plot_show_what_runs_on_a_terminal(command, tiny, tmp_path, monkeypatch):
     from motionpath_cli import progress
     from motionpath_cli.main import main

@@ -331,6 +331,7 @@ def noisy_takes(draw):
     return take, tol, ends, injected
 
 
+@pytest.mark.slow  # over half a second: the slow run
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(noisy_takes())
 def test_every_fit_meets_its_tolerance_on_noisy_takes(case):

@@ -52,6 +52,7 @@ def test_the_recorded_take_fits_within_its_tolerance_with_few_keys(tmp_path):
     assert main_cli("check", out, "--device", HEAD)[0] == 0
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_the_figure_is_written(tmp_path):
     fig = tmp_path / "fit.svg"
     status, text, err = main_cli("fit", TAKE, "-o", tmp_path / "m.yaml", "--tolerance", "0.5",
@@ -73,6 +74,7 @@ def test_to_stdout_the_path_and_the_report_on_stderr(tmp_path):
     assert main_cli("check", f)[0] == 0
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_tolerance_with_a_unit_and_per_channel(tmp_path):
     a = main_cli("fit", TAKE, "-o", tmp_path / "a.yaml", "--tolerance", "0.5deg", "--json")
     b = main_cli("fit", TAKE, "-o", tmp_path / "b.yaml", "--tolerance",

@@ -51,6 +51,7 @@ def test_chan_captured_at_24_played_at_25(tmp_path):
     ok("check", out)
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_1000_fps_samples_of_a_24_fps_move_keep_exact_key_times(tmp_path):
     """A move keyed every 3 frames at 24 fps (0.125 s) recorded at 1000 fps: 10 s, 10 001
     rows. Keys every 125 rows fall on the 24 fps keys; times are n / 1000 with no drift."""

@@ -120,6 +120,7 @@ def composed(doc, base, t):
     return np.array(pos), np.array(rot)
 
 
+@pytest.mark.slow  # over half a second: the slow run
 @pytest.mark.parametrize("kind", ["LINEAR", "CUBICSPLINE"])
 def test_camera_on_a_turning_rig_matches_the_composition(tmp_path, kind):
     doc = rig_fixture(tmp_path, kind)
@@ -147,6 +148,7 @@ def test_camera_on_a_turning_rig_matches_the_composition(tmp_path, kind):
     assert kt.size > 8  # resampled in between: a product of rotations is no cubic
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_velocity_is_the_product_rule(tmp_path):
     """The curve's velocity equals the composed motion's numerical derivative (central
     differences of the independent composition, h = 1e-5 s)."""

@@ -213,6 +213,7 @@ orbit: {centre: [0, 0, 2], radius: 4, sweep_deg: 360, t: [0, 12]}
 """
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_limits_on_the_orbit_are_exact():
     path = parse_path(ORBIT)
     curves = build_curves(path)
@@ -259,6 +260,7 @@ def test_segment_extrema_finds_the_roots():
             assert values[:, a].min() == pytest.approx(dense[:, a].min(), rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.slow  # over half a second: the slow run
 @pytest.mark.parametrize("seed", range(3))
 def test_limits_of_a_random_nurbs_are_exact(seed):
     rng = np.random.default_rng(10 + seed)

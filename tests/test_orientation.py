@@ -401,6 +401,7 @@ quat_st = st.tuples(unit_floats, unit_floats, unit_floats, unit_floats).filter(
     family=st.sampled_from(FAMILIES),
     tcb=st.tuples(st.floats(-0.9, 0.9), st.floats(-0.9, 0.9), st.floats(-0.9, 0.9)),
 )
+@pytest.mark.slow  # over half a second: the slow run
 def test_property_unit_norm_keys_and_no_sign_flips(keys, steps, family, tcb):
     q = np.array(keys)
     t = np.concatenate([[0.0], np.cumsum(steps[: len(keys) - 1])])

@@ -93,9 +93,9 @@ def _check_profile_data(fig, path, curve, rate_hz, channels=None) -> None:
         assert not _by_gid(fig, f"{name}:position")
 
 
-#: The examples plotted in the fast run (channels only; rotation groups); the slow run plots
-#: every one (each takes 1-8 s to render).
-FAST_PLOTS = ("pan-tilt-head", "head-rotation")
+#: The example plotted in the fast run (the orientation view has a fast test of its own); the
+#: slow run plots every one (each takes 1-8 s to render).
+FAST_PLOTS = ("pan-tilt-head",)
 
 
 @pytest.mark.skipif(not EXAMPLES, reason="no example paths in configs/ yet")
@@ -178,6 +178,7 @@ def test_end_steps_are_flagged_and_rest_ends_have_none():
     assert not _by_gid(fig, "end-step:x:acceleration")
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_the_orientation_view_gives_each_angle_its_scale_and_marks_c1_keys():
     from motionpath.checks.preflight import preflight as run_preflight
     from motionpath.io.pathfile import load_path
@@ -425,8 +426,8 @@ def tight_file(tmp_path) -> FsPath:
 @pytest.mark.parametrize(
     "fmt, magic",
     [
-        ("png", b"\x89PNG"),
-        pytest.param("svg", b"<?xml", marks=pytest.mark.slow),  # ~3 s each: the slow run
+        pytest.param("png", b"\x89PNG", marks=pytest.mark.slow),  # 2-3 s each: the slow run
+        pytest.param("svg", b"<?xml", marks=pytest.mark.slow),
         pytest.param("pdf", b"%PDF", marks=pytest.mark.slow),
     ],
 )

@@ -573,6 +573,7 @@ ACC_LIMITS = np.array([120.0, 80.0])
     stop_at=st.one_of(st.none(), st.floats(0.0, 8.0)),
     ends=st.sampled_from(["clamped", "clamped", "clamped", "natural"]),
 )
+@pytest.mark.slow  # over half a second: the slow run
 def test_no_sample_outside_the_limits_is_ever_sent(first, steps, gaps, start, stop_at, ends):
     # steps are in units of a move that averages about half the velocity limit over its gap
     keys = [(0.0, *first)]

@@ -235,6 +235,7 @@ def test_check_and_stream_refuse_a_kinematic_problem_before_anything_moves(tmp_p
 # ----- check's report and export --world ---------------------------------------------------
 
 
+@pytest.mark.slow  # over half a second: the slow run
 def test_check_reports_the_reconstruction_in_text_and_json():
     status, out, _ = main_cli("check", CONFIGS / "jib-move.yaml")
     assert status == 0, out
