@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from motionpath.errors import InputError, PathFileError, SourceLocation
+from motionpath.io.rotationfile import refuse_keyed_produced
 from motionpath.io.schema import (
     check_keys,
     is_finite_number,
@@ -160,7 +161,10 @@ def declare(root: YMap, channels: list[tuple], rotation_names: tuple[str, ...]) 
     spec = WorldRig(
         model, rig, camera, length, joints, target, point, roll, orientation, seed, min_distance
     )
-    _check_not_keyed(root, spec)
+    refuse_keyed_produced(
+        root, [p.name for p in spec.produced],
+        "is a joint produced by the rig", "key the camera in world space",
+    )  # fmt: skip
     return spec
 
 
@@ -431,19 +435,3 @@ def _seed(m: YMap, rig) -> tuple[float, ...] | None:
                 sm.key_locs[key],
             )
     return tuple(number(sm, n, f"rig seed {n}") if n in sm else 0.0 for n in names)
-
-
-def _check_not_keyed(root: YMap, spec: WorldRig) -> None:
-    kfs = root.get("keyframes")
-    if not isinstance(kfs, YList):
-        return
-    names = {p.name for p in spec.produced}
-    for i, kf in enumerate(kfs):
-        if isinstance(kf, YMap):
-            for name in names:
-                if name in kf:
-                    raise PathFileError(
-                        f"keyframe {i}: channel {name!r} is a joint produced by the rig and "
-                        "cannot be keyed (key the camera in world space)",
-                        kf.key_locs[name],
-                    )

@@ -147,7 +147,7 @@ def declare(root: YMap, channels: list[tuple]) -> OrientationDecl:
         spec = _look_at(root, chan, chan_locs)
         decl.look_at = (spec,)
         decl.produced = {p.name: p for p in spec.produced}
-        _check_not_keyed(root, decl.produced)
+        refuse_keyed_produced(root, decl.produced)
     if "rotations" in root:
         rots = require_map(root["rotations"], root.at("rotations"), "`rotations`")
         if not rots:
@@ -385,7 +385,11 @@ def _look_at(root: YMap, chan: dict, chan_locs: dict) -> LookAt:
     )
 
 
-def _check_not_keyed(root: YMap, produced: dict) -> None:
+def refuse_keyed_produced(
+    root: YMap, produced, why: str = "is produced by look_at", hint: str = ""
+) -> None:
+    """A produced channel (look-at's, a rig's joints) keyed in a keyframe: an error at the key,
+    `channel 'pan' {why} and cannot be keyed ({hint})`."""
     kfs = root.get("keyframes")
     if not isinstance(kfs, YList):
         return
@@ -394,7 +398,7 @@ def _check_not_keyed(root: YMap, produced: dict) -> None:
             for name in produced:
                 if name in kf:
                     raise PathFileError(
-                        f"keyframe {i}: channel {name!r} is produced by look_at and cannot be "
-                        "keyed",
+                        f"keyframe {i}: channel {name!r} {why} and cannot be keyed"
+                        + (f" ({hint})" if hint else ""),
                         kf.key_locs[name],
                     )
