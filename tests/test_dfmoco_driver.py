@@ -177,9 +177,11 @@ def test_a_stalled_motor_is_detected(files, tmp_path):
 def test_disconnect_is_a_fault_with_a_complete_log(files, tmp_path):
     path_file, device_file = files
     log = tmp_path / "run.csv"
-    with DfmocoSim(faults="disconnect=1.5") as sim:
+    # the link drops 3 s after the simulator starts: after the command has opened it even on a
+    # loaded host (1-2 s to start), and mid-run (8 frames with a 0.4 s shot each: about 5.5 s)
+    with DfmocoSim(faults="disconnect=3.0") as sim:
         proc = run_frames_cli(path_file, device_file, sim.port, log,
-                              "--frame-hook", "sleep 0.1")  # fmt: skip
+                              "--frame-hook", "sleep 0.4")  # fmt: skip
     assert proc.returncode == 1
     assert "serial link" in proc.stderr
     data = read_log(log)
