@@ -62,7 +62,7 @@ def _classes(jumps: np.ndarray, scale: np.ndarray, left: np.ndarray, right: np.n
     return np.where(ok[0], np.where(ok[1], np.where(ok[2], 2, 1), 0), -1)
 
 
-def _sides(curve: PiecewiseCubic, knots: np.ndarray, closed: bool):
+def _sides(curve: PiecewiseCubic, knots: np.ndarray):
     """Left and right limits (3, K, axes) of position, velocity, acceleration at knots (K,)
     (knot 0: the seam of a closed curve, the end of the last segment -> the start of the
     first; a closed path may advance by a constant per loop, as a turntable, so the seam's
@@ -101,7 +101,7 @@ def analyze_channels(curves: PathCurves) -> list[KnotReport]:
         knots = np.array(_knots(curve, path.closed, curves.internal_s((ch.name,))), dtype=int)
         if knots.size == 0:
             continue
-        left, right = _sides(curve, knots, path.closed)
+        left, right = _sides(curve, knots)
         jumps = right - left
         classes = _classes(jumps, _scales(curve, hi - lo), left, right)
         times = curve.breakpoints[knots]
@@ -165,7 +165,7 @@ def analyze_groups(curves: PathCurves) -> list[GroupKnotReport]:
         knots = np.array(_knots(curve, path.closed, curves.internal_s(path.groups[name])), int)
         if knots.size == 0:
             continue
-        left, right = _sides(curve, knots, path.closed)
+        left, right = _sides(curve, knots)
         orders = _classes(right - left, scale, left, right)
         geometric = _geometric_classes(left, right, orders, scale)
         times = curve.breakpoints[knots]

@@ -36,7 +36,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from motionpath.errors import InputError
+from motionpath.errors import DeviceError, InputError
 from motionpath.model.text import plural
 
 FORMAT_LINE = "# motionpath stream log v1"
@@ -48,6 +48,29 @@ def following_error(measured: np.ndarray, commanded_before: np.ndarray) -> np.nd
     the read, in the channels' units. The one definition: the trip, the summary, the log's `err`
     rows and `plot --log` all use it."""
     return np.asarray(measured, dtype=float) - np.asarray(commanded_before, dtype=float)
+
+
+def following_limit_text(thresholds) -> str:
+    """The `# following_limit:` line's value: each threshold, empty where none (inf)."""
+    return ",".join("" if not np.isfinite(f) else f"{f:g}" for f in thresholds)
+
+
+def following_fault(
+    measured: np.ndarray, commanded_before: np.ndarray, thresholds: np.ndarray, axes, after=""
+) -> DeviceError | None:
+    """The trip: a DeviceError naming the first axis (of `axes`, with .channel and .unit) whose
+    |following error| is above its threshold (axes,), else None."""
+    err = np.abs(following_error(measured, commanded_before))
+    over = np.flatnonzero(err > thresholds)
+    if not over.size:
+        return None
+    c = int(over[0])
+    lim = axes[c]
+    return DeviceError(
+        f"following error on {lim.channel}: measured {measured[c]:g} {lim.unit}, commanded "
+        f"{commanded_before[c]:g} {lim.unit} (error {err[c]:g} > {thresholds[c]:g}); the axis "
+        f"is not following (blocked, overloaded or without torque){after}"
+    )
 
 
 class StreamLog:

@@ -59,7 +59,12 @@ from motionpath.devices.frames import (
     shell_hook,
 )
 from motionpath.devices.lifecycle import stop_on_signals
-from motionpath.devices.log import StreamLog, following_error
+from motionpath.devices.log import (
+    StreamLog,
+    following_error,
+    following_fault,
+    following_limit_text,
+)
 from motionpath.devices.pacing import Clock, ManualClock, MonotonicClock, Pacer
 from motionpath.devices.safety import check_position, plan_move, plan_stop
 from motionpath.devices.session import (
@@ -264,10 +269,7 @@ class _Member:
         self.every = self.config.feedback_every
         self.pipelined = bool(self.every) and device.pipelined_feedback
         self.feedback = device.capabilities.feedback
-        self.following = np.array(
-            [np.inf if (f := self.config.following_limit(i)) is None else f
-             for i in range(len(self.config.axes))]
-        )  # fmt: skip
+        self.following = self.config.following_thresholds()
         self.awaiting: tuple | None = None
         self.prev: tuple[float, np.ndarray] | None = None
         self.last: tuple[float, np.ndarray] | None = None
@@ -391,14 +393,9 @@ class _Member:
         err = np.abs(signed)
         self.last_follow = float(err.max()) if err.size else 0.0
         self.stats.note_following(err, [lim.channel for lim in self.limits])
-        over = np.flatnonzero(err > self.following)
-        if over.size:
-            c = int(over[0])
-            lim = self.limits[c]
-            raise _Fault(self, DeviceError(
-                f"following error on {lim.channel}: measured {meas[c]:g} {lim.unit}, commanded "
-                f"{previous[1][c]:g} {lim.unit} (error {err[c]:g} > {self.following[c]:g}); the "
-                "axis is not following (blocked, overloaded or without torque)"))  # fmt: skip
+        fault = following_fault(meas, previous[1], self.following, self.limits)
+        if fault is not None:
+            raise _Fault(self, fault)
 
     def check_losses(self, final: bool = False) -> None:
         allowed = self.config.max_missed_fraction
@@ -1266,12 +1263,10 @@ def stream_rig(
             meta.update(mode="frames", fps=f"{plan.rate_hz:g}", from_frame=str(from_frame))
         else:
             meta["rates_hz"] = ";".join(f"{m.name}={m.plan.rate_hz:g}" for m in plan.members)
-        trips = [""] * len(plan.channels)  # each channel's following-error trip, as one device
+        trips = np.full(len(plan.channels), np.inf)  # each channel's trip, as one device's
         for part in plan.members:
-            for col, i in zip(part.columns, range(len(part.config.axes)), strict=False):
-                limit = part.config.following_limit(i)
-                trips[col] = "" if limit is None else f"{limit:g}"
-        meta["following_limit"] = ",".join(trips)
+            trips[part.columns] = part.config.following_thresholds()
+        meta["following_limit"] = following_limit_text(trips)
         log = (
             StreamLog(log_path, plan.channels, plan.units, plan.rate_hz,
                       device=f"rig {rig.name}: " + "; ".join(labels), meta=meta)

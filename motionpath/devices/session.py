@@ -38,7 +38,7 @@ from motionpath.devices.frames import (
     shell_hook,
 )
 from motionpath.devices.lifecycle import stop_on_signals
-from motionpath.devices.log import StreamLog
+from motionpath.devices.log import StreamLog, following_limit_text
 from motionpath.devices.pacing import Clock, ManualClock
 from motionpath.devices.realtime import realtime as run_realtime
 from motionpath.devices.registry import create_device, resolve_port
@@ -226,10 +226,7 @@ def stream_path(
             clock = ManualClock()
         rate = plan.fps if frames else plan.rate_hz
         meta = dict(log_meta or {})
-        meta["following_limit"] = ",".join(
-            "" if used.following_limit(i) is None else f"{used.following_limit(i):g}"
-            for i in range(len(used.axes))
-        )
+        meta["following_limit"] = following_limit_text(used.following_thresholds())
         if frames:
             meta.update(mode="frames", fps=f"{rate:g}", from_frame=str(from_frame))
         log = (

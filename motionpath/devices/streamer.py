@@ -35,7 +35,7 @@ from motionpath.checks.preflight import Preflight, preflight
 from motionpath.curves.build import PathCurves
 from motionpath.devices.base import Device, TransientDeviceError
 from motionpath.devices.lifecycle import DeviceRun, PlanRunner
-from motionpath.devices.log import StreamLog, following_error
+from motionpath.devices.log import StreamLog, following_error, following_fault
 from motionpath.devices.pacing import Clock, MonotonicClock, Pacer
 from motionpath.devices.realtime import FIFO_SPIN_S, under_fifo
 from motionpath.devices.rejoin import plan_rejoin
@@ -270,12 +270,7 @@ class Streamer(PlanRunner):
         self.stats = StreamStats()
         self.limits = plan.limits
         self._status_every = max(1, int(round(status_interval_s * plan.rate_hz)))
-        self._following = np.array(
-            [
-                np.inf if config.following_limit(i) is None else config.following_limit(i)
-                for i in range(len(config.axes))
-            ]
-        )
+        self._following = config.following_thresholds()
         # pipelined feedback: (sample commanded before the read, sample index, read start time)
         self._awaiting: tuple[tuple[float, np.ndarray] | None, int, float] | None = None
         self._streak = 0
@@ -685,16 +680,10 @@ class Streamer(PlanRunner):
         self._last_follow = float(err.max()) if err.size else 0.0
         self._follow_unit = self.limits[int(np.argmax(err))].unit if err.size else ""
         self.stats.note_following(err, [lim.channel for lim in self.limits])
-        over = np.flatnonzero(err > self._following)
-        if over.size:
-            c = int(over[0])
-            lim = self.limits[c]
-            after = f"; this read came after {failed_before} failed ones" if failed_before else ""
-            raise DeviceError(
-                f"following error on {lim.channel}: measured {meas[c]:g} {lim.unit}, commanded "
-                f"{previous[1][c]:g} {lim.unit} (error {err[c]:g} > {self._following[c]:g}); the "
-                f"axis is not following (blocked, overloaded or without torque){after}"
-            )
+        after = f"; this read came after {failed_before} failed ones" if failed_before else ""
+        fault = following_fault(meas, previous[1], self._following, self.limits, after)
+        if fault is not None:
+            raise fault
 
     def _read_retrying(self) -> np.ndarray:
         while True:

@@ -115,6 +115,11 @@ class DeviceConfig:
         own = self.axes[i].following_error
         return own if own is not None else self.following_error
 
+    def following_thresholds(self) -> np.ndarray:
+        """Every axis's following-error threshold (axes,), inf where none is set."""
+        limits = (self.following_limit(i) for i in range(len(self.axes)))
+        return np.array([np.inf if f is None else f for f in limits], dtype=float)
+
     def setting_error(self, key: str, message: str) -> PathFileError:
         """An error about `settings.<key>`, located in the file when known."""
         return PathFileError(f"settings.{key}: {message}", self.settings_locs.get(key))
