@@ -92,6 +92,22 @@ def realtime(
         yield applied
 
 
+def after_open(
+    settings: Realtime, say: Callable[[str], None], stack: contextlib.ExitStack
+) -> Callable[[Callable[[str], None]], None]:
+    """A runner's `after_open` hook: enter `realtime(settings)` on `stack` once the devices are
+    open (so their simulators and the SDKs' threads are already started and pinned away), and
+    log what took effect through the runner's `event` and `say`."""
+
+    def enter(event: Callable[[str], None]) -> None:
+        applied = stack.enter_context(realtime(settings, say))
+        if applied:
+            event("realtime: " + ", ".join(applied))
+            say("realtime: " + ", ".join(applied))
+
+    return enter
+
+
 def _pin(cpu: int, applied: list[str], say, undo: contextlib.ExitStack) -> None:
     if not hasattr(os, "sched_setaffinity"):
         say("realtime: CPU pinning is not available on this OS; running unpinned")

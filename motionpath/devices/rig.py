@@ -69,7 +69,7 @@ from motionpath.devices.log import (
 )
 from motionpath.devices.pacing import Clock, ManualClock, MonotonicClock, Pacer
 from motionpath.devices.realtime import FIFO_SPIN_S, under_fifo
-from motionpath.devices.realtime import realtime as run_realtime
+from motionpath.devices.realtime import after_open as realtime_after_open
 from motionpath.devices.rejoin import (
     RejoinError,
     Track,
@@ -1395,15 +1395,8 @@ def stream_rig(
             asked = [m.config.realtime for m in plan.members if m.config.realtime is not None]
             options = realtime or (asked[0] if asked else None)
         with stop_on_signals(runner), contextlib.ExitStack() as rt:
-
-            def enter_realtime(event: Callable[[str], None]) -> None:
-                applied = rt.enter_context(run_realtime(options, say))
-                if applied:
-                    event("realtime: " + ", ".join(applied))
-                    say("realtime: " + ", ".join(applied))
-
             if options is not None and isinstance(runner, RigStreamer):
-                runner.after_open = enter_realtime
+                runner.after_open = realtime_after_open(options, say, rt)
             result = runner.run()
     return RigSessionResult(plan, result, labels, dry_run)
 

@@ -40,7 +40,7 @@ from motionpath.devices.frames import (
 from motionpath.devices.lifecycle import stop_on_signals
 from motionpath.devices.log import StreamLog, following_limit_text
 from motionpath.devices.pacing import Clock, ManualClock
-from motionpath.devices.realtime import realtime as run_realtime
+from motionpath.devices.realtime import after_open as realtime_after_open
 from motionpath.devices.registry import create_device, resolve_port
 from motionpath.devices.streamer import Streamer, StreamPlan, StreamResult, StreamStatus
 from motionpath.errors import InputError, LimitExceededError
@@ -246,15 +246,8 @@ def stream_path(
             runner = Streamer(device, used, plan, clock=clock, log=log, on_status=on_status)
         options = None if frames or dry_run else (realtime or used.realtime)
         with stop_on_signals(runner), contextlib.ExitStack() as rt:
-
-            def enter_realtime(event: Callable[[str], None]) -> None:  # Streamer._opened
-                applied = rt.enter_context(run_realtime(options, say))
-                if applied:
-                    event("realtime: " + ", ".join(applied))
-                    say("realtime: " + ", ".join(applied))
-
             if options is not None:
-                runner.after_open = enter_realtime
+                runner.after_open = realtime_after_open(options, say, rt)
             result = runner.run()
     return SessionResult(plan, result, label, dry_run)
 
