@@ -118,7 +118,7 @@ def _grid(curves: PathCurves, cosine: bool = True) -> tuple[np.ndarray, np.ndarr
     return grid, np.arange(0, grid.size, per)
 
 
-def _stop_knots(curves: PathCurves, grid: np.ndarray, knot_idx: np.ndarray) -> np.ndarray:
+def _stop_knots(curves: PathCurves, grid: np.ndarray) -> np.ndarray:
     """Grid indices of knots where some channel's velocity jumps (the path must stop there)."""
     stops = []
     for c in curves.channels:
@@ -388,10 +388,10 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
         curve = _scaled_to_fit(curves, line, rate_hz, fine=False)
         if curve is not None:
             return curve
-    grid, knot_idx = _grid(curves, cosine=not jerked)
+    grid, _ = _grid(curves, cosine=not jerked)
     cap = np.full(grid.size, (1e6 * (u_interval[1] - u_interval[0])) ** 2)
     cap[0] = cap[-1] = 0.0
-    cap[_stop_knots(curves, grid, knot_idx)] = 0.0
+    cap[_stop_knots(curves, grid)] = 0.0
     x, _ = velocity_acceleration_profile(curves, grid, cap)
     base = _law_from_profile(grid, x, u_interval[0])
     if not jerked:
@@ -467,14 +467,32 @@ def _produced_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
             np.divide(ch.limits.velocity**2, q1[:, c] ** 2, out=bound, where=q1[:, c] > 1e-150)
             upper = np.minimum(upper, bound)
     upper[[0, -1]] = 0.0
-    start = upper * min(1.0, _acceleration_ratio(combined, grid, upper) ** -1.0,
-                        max(jerk_ratio(combined, grid, upper), 1e-300) ** (-2 / 3))  # fmt: skip
-    b, _ = jerk_profile(combined, grid, upper, start)
-    moving = np.any(q1 > 1e-9 * np.maximum(q1.max(axis=0), 1e-300), axis=1)
+    b, _ = jerk_profile(combined, grid, upper, _feasible_start(combined, grid, upper, True))
+    moving = _moving(q1)
     law = c2_law(grid, b, u0, moving)
-    if law(_fine_times(law, rate_hz), 1).min() < -1e-9 * (u1 - u0):
-        return None
-    return law
+    return law if _forwards(law, _fine_times(law, rate_hz), u1 - u0) else None
+
+
+def _feasible_start(curves, grid: np.ndarray, upper: np.ndarray, accelerations: bool) -> np.ndarray:
+    """The profile `upper` (u'^2 at the grid nodes) scaled down until its node jerks hold (they
+    scale as b^(3/2)), and its accelerations (as b) when `accelerations`: a feasible start for
+    `jerk_profile`."""
+    factor = max(jerk_ratio(curves, grid, upper), 1e-300) ** (-2 / 3)
+    if accelerations:
+        factor = min(factor, _acceleration_ratio(curves, grid, upper) ** -1.0)
+    return upper * min(1.0, factor)
+
+
+def _moving(q1: np.ndarray) -> np.ndarray:
+    """(n,) bool: at which grid nodes some channel moves with u, from |q_u| (n, channels)
+    (there a stop needs u'' = 0 too)."""
+    return np.any(q1 > 1e-9 * np.maximum(q1.max(axis=0), 1e-300), axis=1)
+
+
+def _forwards(law: PiecewiseCubic, times_s: np.ndarray, span_u: float) -> bool:
+    """Whether the law's u never goes backwards at `times_s` (a spline through a profile can
+    dip below zero rate between its nodes)."""
+    return bool(law(times_s, 1).min() >= -1e-9 * span_u)
 
 
 def _acceleration_ratio(curves, grid: np.ndarray, b: np.ndarray) -> float:
@@ -499,7 +517,7 @@ def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
     grid = slp_grid(curves)
     # the velocity + acceleration profile bounds any jerk-limited one from above
     stops = np.unique(np.concatenate([[0, grid.size - 1],
-                                      _stop_knots(curves, grid, np.zeros(0, int)),
+                                      _stop_knots(curves, grid),
                                       acceleration_stops(curves, grid)])).astype(int)  # fmt: skip
     cap = np.full(grid.size, (1e6 * (u1 - u0)) ** 2)
     cap[stops] = 0.0
@@ -511,25 +529,24 @@ def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
         fine, _ = _grid(curves, cosine=False)
         cap = np.full(fine.size, (1e6 * (u1 - u0)) ** 2)
         cap[[0, -1]] = 0.0
-        cap[_stop_knots(curves, fine, np.zeros(0, int))] = 0.0
+        cap[_stop_knots(curves, fine)] = 0.0
         cap[acceleration_stops(curves, fine)] = 0.0
         upper = np.interp(grid, fine, velocity_acceleration_profile(curves, fine, cap)[0])
         upper[stops] = 0.0
-    ratio = jerk_ratio(curves, grid, upper)
-    b, _ = jerk_profile(curves, grid, upper, upper * min(1.0, max(ratio, 1e-300) ** (-2 / 3)))
+    b, _ = jerk_profile(curves, grid, upper, _feasible_start(curves, grid, upper, False))
     limits = np.array([c.limits.jerk if c.limits.jerk is not None else np.inf
                        for c in path.channels])  # fmt: skip
     scale = np.ones(grid.size - 1)
     # where some channel moves with u (q_u != 0), a stop needs u'' = 0 too
     q1 = np.abs(curves.evaluate(grid, 1))
-    moving = np.any(q1 > 1e-9 * np.maximum(q1.max(axis=0), 1e-300), axis=1)
+    moving = _moving(q1)
     best, best_s = None, np.inf
     for _ in range(JERK_REPAIRS + 1):
         if not np.all(np.isfinite(b)) or b.max() <= 0:
             break
         law = c2_law(grid, b, u0, moving)
         times = _fine_times(law, rate_hz)
-        if law(times, 1).min() < -1e-9 * (u1 - u0):
+        if not _forwards(law, times, u1 - u0):
             break  # the spline through the profile went backwards somewhere
         curve = RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
         _, factor = _worst_ratio(path, curve, times, rate_hz)
