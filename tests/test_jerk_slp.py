@@ -17,8 +17,8 @@ from motionpath.io.pathfile import parse_path
 from motionpath.timing import fastest as fastest_module
 from motionpath.timing.fastest import fastest_curve, velocity_acceleration_profile
 from motionpath.timing.jerk_slp import (
+    NodeAccelerations,
     acceleration_stops,
-    accelerations,
     jerk_profile,
     jerk_ratio,
     slp_grid,
@@ -32,14 +32,14 @@ def profile_inputs(curves):
     cap = np.full(grid.size, 1e12)
     cap[0] = cap[-1] = 0.0
     upper, _ = velocity_acceleration_profile(curves, grid, cap)
-    start = upper * jerk_ratio(curves, grid, upper) ** (-2 / 3)
+    start = upper * jerk_ratio(NodeAccelerations(curves, grid), upper) ** (-2 / 3)
     return grid, upper, start
 
 
 def acceleration_ratio(curves, grid, b) -> float:
     worst = 0.0
-    for ch, (after, before) in zip(curves.path.channels, accelerations(curves, grid, b <= 0),
-                                   strict=True):  # fmt: skip
+    nodes = NodeAccelerations(curves, grid)
+    for ch, (after, before) in zip(curves.path.channels, nodes(b <= 0), strict=True):
         worst = max(worst, np.abs(after @ b).max() / ch.limits.acceleration,
                     np.abs(before @ b).max() / ch.limits.acceleration)  # fmt: skip
     return worst
@@ -49,13 +49,14 @@ def acceleration_ratio(curves, grid, b) -> float:
 def test_every_iterate_keeps_the_discretized_limits_and_time_never_grows(seed):
     _, curves = curved_path(seed)
     grid, upper, start = profile_inputs(curves)
-    assert jerk_ratio(curves, grid, start) == pytest.approx(1.0)
+    nodes = NodeAccelerations(curves, grid)
+    assert jerk_ratio(nodes, start) == pytest.approx(1.0)
     times = [travel_time(grid, start)]
     for iterations in (1, 2, 3, 6):
-        b, done = jerk_profile(curves, grid, upper, start, max_iterations=iterations)
+        b, done = jerk_profile(nodes, upper, start, max_iterations=iterations)
         assert done <= iterations
         assert np.all(b >= 0) and np.all(b <= upper * (1 + 1e-12))
-        assert jerk_ratio(curves, grid, b) <= 1 + 1e-7
+        assert jerk_ratio(nodes, b) <= 1 + 1e-7
         assert acceleration_ratio(curves, grid, b) <= 1 + 1e-7
         times.append(travel_time(grid, b))
     steps = zip(times, times[1:], strict=False)

@@ -58,8 +58,8 @@ from motionpath.sampling.samples import sample_times
 from motionpath.splines import PiecewiseCubic
 from motionpath.timing.jerk_line import constant_rates, line_law
 from motionpath.timing.jerk_slp import (
+    NodeAccelerations,
     acceleration_stops,
-    accelerations,
     c2_law,
     jerk_profile,
     jerk_ratio,
@@ -467,19 +467,20 @@ def _produced_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
             np.divide(ch.limits.velocity**2, q1[:, c] ** 2, out=bound, where=q1[:, c] > 1e-150)
             upper = np.minimum(upper, bound)
     upper[[0, -1]] = 0.0
-    b, _ = jerk_profile(combined, grid, upper, _feasible_start(combined, grid, upper, True))
+    nodes = NodeAccelerations(combined, grid)
+    b, _ = jerk_profile(nodes, upper, _feasible_start(nodes, upper, True))
     moving = _moving(q1)
     law = c2_law(grid, b, u0, moving)
     return law if _forwards(law, _fine_times(law, rate_hz), u1 - u0) else None
 
 
-def _feasible_start(curves, grid: np.ndarray, upper: np.ndarray, accelerations: bool) -> np.ndarray:
+def _feasible_start(nodes: NodeAccelerations, upper: np.ndarray, accelerations: bool) -> np.ndarray:
     """The profile `upper` (u'^2 at the grid nodes) scaled down until its node jerks hold (they
     scale as b^(3/2)), and its accelerations (as b) when `accelerations`: a feasible start for
     `jerk_profile`."""
-    factor = max(jerk_ratio(curves, grid, upper), 1e-300) ** (-2 / 3)
+    factor = max(jerk_ratio(nodes, upper), 1e-300) ** (-2 / 3)
     if accelerations:
-        factor = min(factor, _acceleration_ratio(curves, grid, upper) ** -1.0)
+        factor = min(factor, _acceleration_ratio(nodes, upper) ** -1.0)
     return upper * min(1.0, factor)
 
 
@@ -495,11 +496,10 @@ def _forwards(law: PiecewiseCubic, times_s: np.ndarray, span_u: float) -> bool:
     return bool(law(times_s, 1).min() >= -1e-9 * span_u)
 
 
-def _acceleration_ratio(curves, grid: np.ndarray, b: np.ndarray) -> float:
+def _acceleration_ratio(nodes: NodeAccelerations, b: np.ndarray) -> float:
     """The largest |a| / A at the nodes of profile b (both sides of each node)."""
     worst = 1e-300
-    for ch, (after, before) in zip(curves.path.channels, accelerations(curves, grid, b <= 0),
-                                   strict=True):  # fmt: skip
+    for ch, (after, before) in zip(nodes.curves.path.channels, nodes(b <= 0), strict=True):
         if ch.limits.acceleration is not None:
             a = max(float(np.abs(after @ b).max()), float(np.abs(before @ b).max()))
             worst = max(worst, a / ch.limits.acceleration)
@@ -533,7 +533,8 @@ def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
         cap[acceleration_stops(curves, fine)] = 0.0
         upper = np.interp(grid, fine, velocity_acceleration_profile(curves, fine, cap)[0])
         upper[stops] = 0.0
-    b, _ = jerk_profile(curves, grid, upper, _feasible_start(curves, grid, upper, False))
+    nodes = NodeAccelerations(curves, grid)
+    b, _ = jerk_profile(nodes, upper, _feasible_start(nodes, upper, False))
     limits = np.array([c.limits.jerk if c.limits.jerk is not None else np.inf
                        for c in path.channels])  # fmt: skip
     scale = np.ones(grid.size - 1)
@@ -564,7 +565,7 @@ def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
         over = np.maximum(over, np.maximum(np.r_[over[1:], 1.0], np.r_[1.0, over[:-1]]))
         scale /= over
         # still feasible under the tighter bounds: the jerk scales as b^(3/2)
-        b, _ = jerk_profile(curves, grid, upper, b * worst ** (-2 / 3), scale,
+        b, _ = jerk_profile(nodes, upper, b * worst ** (-2 / 3), scale,
                             max_iterations=REPAIR_ITERATIONS)  # fmt: skip
     return best
 

@@ -26,7 +26,6 @@ and finally fits the law to its samples, which is what makes the streamed sample
 
 from __future__ import annotations
 
-import functools
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -94,22 +93,22 @@ def travel_time(grid: np.ndarray, b: np.ndarray) -> float:
 
 
 def jerk_profile(
-    curves: PathCurves,
-    grid: np.ndarray,
+    nodes: NodeAccelerations,
     upper: np.ndarray,
     start: np.ndarray,
     jerk_scale: np.ndarray | None = None,
     max_iterations: int = 0,
 ) -> tuple[np.ndarray, int]:
-    """b = u'^2 (N+1,) on `grid` keeping every channel's velocity, acceleration and jerk limits
-    (discretized, see the module docstring), from the feasible `start` (N+1,), each b_k at most
-    `upper[k]` (the velocity + acceleration profile: no jerk-limited one is faster anywhere;
-    0 where the path stops); `jerk_scale` (N,) <= 1 tightens the jerk limits interval by
-    interval (a local repair, see `fastest`); `max_iterations` (0: MAX_ITERATIONS). Returns
-    (b, iterations)."""
+    """b = u'^2 (N+1,) on the grid of `nodes` keeping every channel's velocity, acceleration
+    and jerk limits (discretized, see the module docstring), from the feasible `start` (N+1,),
+    each b_k at most `upper[k]` (the velocity + acceleration profile: no jerk-limited one is
+    faster anywhere; 0 where the path stops); `jerk_scale` (N,) <= 1 tightens the jerk limits
+    interval by interval (a local repair, see `fastest`); `max_iterations` (0: MAX_ITERATIONS).
+    Returns (b, iterations)."""
     from scipy import sparse
     from scipy.optimize import linprog
 
+    curves, grid = nodes.curves, nodes.grid
     n = grid.size
     fixed = upper <= 0.0
     h = np.diff(grid)
@@ -119,7 +118,7 @@ def jerk_profile(
     # differences) and at knots (one-sided derivatives of the path): elsewhere one row pair
     knots = np.unique(np.concatenate([c.breakpoints for c in curves.channels]))
     two_sided = np.flatnonzero(fixed | np.isin(grid, knots))
-    for ch, (a_after, a_before) in zip(curves.path.channels, accelerations(curves, grid, fixed),
+    for ch, (a_after, a_before) in zip(curves.path.channels, nodes(fixed),
                                        strict=True):  # fmt: skip
         lim = ch.limits
         if lim.acceleration is not None:
@@ -211,18 +210,20 @@ def _time_gradient(grid: np.ndarray, b: np.ndarray) -> np.ndarray:
     return g / np.maximum(r, 1e-300)
 
 
-@functools.lru_cache(maxsize=4)
-def _accelerations_of(curves: PathCurves, grid_key: bytes, fixed_key: bytes):
-    grid = np.frombuffer(grid_key)
-    fixed = np.frombuffer(fixed_key, dtype=bool)
-    return _accelerations(curves, grid, fixed)
+class NodeAccelerations:
+    """Per channel, its acceleration at each node of `grid` from the interval after it and from
+    the one before, as matrices (N+1, N+1) acting on b: built once per grid and set of nodes at
+    rest (`fixed`, (N+1,) bool), and shared by every round of the profile on that grid."""
 
+    def __init__(self, curves: PathCurves, grid: np.ndarray) -> None:
+        self.curves, self.grid = curves, grid
+        self._by_fixed: dict[bytes, list] = {}
 
-def accelerations(curves: PathCurves, grid: np.ndarray, fixed: np.ndarray):
-    """Per channel, its acceleration at each node from the interval after it and from the one
-    before, as matrices (N+1, N+1) acting on b (the same for every round on one grid)."""
-    return _accelerations_of(curves, np.ascontiguousarray(grid, float).tobytes(),
-                             np.ascontiguousarray(fixed, bool).tobytes())  # fmt: skip
+    def __call__(self, fixed: np.ndarray) -> list:
+        key = np.ascontiguousarray(fixed, bool).tobytes()
+        if key not in self._by_fixed:
+            self._by_fixed[key] = _accelerations(self.curves, self.grid, fixed)
+        return self._by_fixed[key]
 
 
 def _accelerations(curves: PathCurves, grid: np.ndarray, fixed: np.ndarray):
@@ -241,15 +242,16 @@ def _accelerations(curves: PathCurves, grid: np.ndarray, fixed: np.ndarray):
     return out
 
 
-def jerk_ratio(curves: PathCurves, grid: np.ndarray, b: np.ndarray) -> float:
+def jerk_ratio(nodes: NodeAccelerations, b: np.ndarray) -> float:
     """The largest |delta a_i| / dt_i / J over the intervals and jerk-limited channels of the
-    profile b (the discretized jerk of `jerk_profile`)."""
+    profile b on the grid of `nodes` (the discretized jerk of `jerk_profile`)."""
+    curves, grid = nodes.curves, nodes.grid
     fixed = b <= 0.0
     r = np.sqrt(np.maximum(b, 0.0))
     s = r[:-1] + r[1:]
     dt = 2 * np.diff(grid) / np.where(s > 0, s, np.inf)
     worst = 0.0
-    for ch, (a_after, a_before) in zip(curves.path.channels, accelerations(curves, grid, fixed),
+    for ch, (a_after, a_before) in zip(curves.path.channels, nodes(fixed),
                                        strict=True):  # fmt: skip
         if ch.limits.jerk is None:
             continue
