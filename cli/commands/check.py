@@ -120,11 +120,12 @@ def _link_note(report) -> str | None:
     """What the device's link says of streaming at the checked rate (`Device.cycle_note`: a
     Dynamixel bus's wire time per cycle), the same note `stream` gives before it opens."""
     from motionpath.devices.registry import create_device
+    from motionpath.errors import MotionPathError
 
     try:
         driver = create_device(report.device)
-    except Exception:  # noqa: BLE001 - a driver that cannot be built here has no note to give
-        return None
+    except (MotionPathError, ImportError):  # a driver that cannot be built here (its SDK
+        return None  # missing, a setting only `stream` resolves) has no note to give
     return driver.cycle_note(report.rate_hz, report.device.feedback_every)
 
 
