@@ -13,7 +13,8 @@ runs the bare pacer and the stream under each set of real-time options in turn (
 `motionpath.devices.realtime`): fifo = SCHED_FIFO 20, mlock = memory locked, pin = the loop on
 the last CPU and the simulator on the others. Missed deadlines by cause:
 "stalled", passed while the process was not running (seen by the pacer's spin); "slow", the
-cycle before (send, read, log) ran past the deadline; the rest woke late otherwise.
+cycle before (send, read, log) ran past the deadline, "own" of those the ones where our own work
+did (the device's send and read alone would have kept it); the rest woke late otherwise.
 """
 
 from __future__ import annotations
@@ -171,9 +172,9 @@ def main() -> None:
     print(
         f"{'rate':>5} {'fb':>3} {'sent':>6} {'missed':>6} {'skip':>5} {'per p50':>8} "
         f"{'per p99':>8} {'per max':>8} {'send p99':>8} {'read p50':>8} {'read p99':>8} "
-        f"{'read max':>8} {'wake p99':>8} {'cpu %':>6} {'stalled':>7} {'slow':>5} "
+        f"{'read max':>8} {'wake p99':>8} {'cpu %':>6} {'stalled':>7} {'slow':>5} {'own':>4} "
         f"{'stalls':>6} {'stall max':>9}  (ms; 6 servos; fb: read every Nth; missed in a stall "
-        "/ after a slow cycle)"
+        "/ after a slow cycle / of those, after our own work)"
     )
     rates = [float(r) for r in args.rates.split(",")]
     sets = args.realtime.split(",")
@@ -182,7 +183,7 @@ def main() -> None:
         b = bare_loop(rate, args.seconds, args.spin_ms, options)
         print(
             f"{rate:5.0f} {'-':>3} {'bare':>6} {b['missed']:6d} {b['skipped']:5d} "
-            f"{'':62} {b['wake_p99_ms']:8.3f} {'':6} {'':7} {'':5} {b['stalls']:6d} "
+            f"{'':62} {b['wake_p99_ms']:8.3f} {'':6} {'':7} {'':5} {'':4} {b['stalls']:6d} "
             f"{b['stall_max_ms']:9.2f}  the pacer alone, nothing sent [realtime {name}]",
             flush=True,
         )
@@ -198,7 +199,8 @@ def main() -> None:
                 f"{s['period_error_p99_ms']:8.3f} {s['period_error_max_ms']:8.3f} "
                 f"{s['latency_p99_ms']:8.3f} {s['read_p50_ms']:8.3f} {s['read_p99_ms']:8.3f} "
                 f"{s['read_max_ms']:8.3f} {s['lateness_p99_ms']:8.3f} {s['cpu_percent']:6.1f} "
-                f"{s['missed_in_stalls']:7d} {s['missed_after_work']:5d} {s['stalls']:6d} "
+                f"{s['missed_in_stalls']:7d} {s['missed_after_work']:5d} "
+                f"{s['missed_after_work'] - s['missed_after_device']:4d} {s['stalls']:6d} "
                 f"{s['stall_max_ms']:9.2f} {s['comm_errors']:3d} errors"
                 f"  {s['outcome']} [realtime {name}]",
                 flush=True,

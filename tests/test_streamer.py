@@ -271,6 +271,7 @@ def test_missed_deadlines_are_told_apart_by_cause_and_logged() -> None:
     st_ = result.stats
     assert (st_.skipped, st_.late) == (3, 1)
     assert st_.missed_in_stalls == 3 and st_.missed_by_stream == 1 and st_.missed_after_work == 1
+    assert st_.missed_after_device == 1  # the slow send alone ran past the deadline
     assert st_.stalls == 1 and st_.stall_max_s == pytest.approx(3.5 * PERIOD_S, abs=1e-4)
     summary = st_.summary()
     assert summary["missed_in_stalls"] == 3
@@ -280,6 +281,56 @@ def test_missed_deadlines_are_told_apart_by_cause_and_logged() -> None:
     assert "did not run for 35.00 ms" in events[0] and "3 deadlines missed" in events[0]
     slow = [line for line in out.getvalue().splitlines() if "slow cycle:" in line]
     assert len(slow) == 1 and "its send 16.00 ms; sent late" in slow[0]
+    assert "(the device's send and read 16.00 ms of it, past the deadline alone)" in slow[0]
+
+
+class SlowReadDevice(LoopbackDevice):
+    """A loopback whose position reads take `read_s` of the fake clock."""
+
+    def __init__(self, config, clock: ManualClock, read_s: float) -> None:
+        super().__init__(config)
+        self.clock, self.read_s = clock, read_s
+
+    def read_positions(self):
+        self.clock.advance(self.read_s)
+        return super().read_positions()
+
+
+def test_without_an_approach_the_paths_deadlines_start_after_the_first_read() -> None:
+    """Approach off: the read that makes sure the machine is at the first sample takes 0.8
+    periods; the path's first deadline comes after it, so no sample goes late (it did: the
+    deadlines began before that read)."""
+    _, config, plan = make()
+    config = dataclasses.replace(config, approach=dataclasses.replace(config.approach,
+                                                                      enabled=False))  # fmt: skip
+    clock = ManualClock(spins=True)
+    device = SlowReadDevice(config, clock, 0.8 * PERIOD_S)
+    device.open()
+    device.send(plan.positions[0])  # at the first sample, as the approach's being off asks
+    st_ = Streamer(device, config, plan, clock=clock).run().stats
+    assert st_.missed_deadlines == 0 and st_.sent == plan.time_s.size
+
+
+def test_a_slow_cycle_of_our_own_work_is_told_from_the_devices() -> None:
+    """A status callback (our side of the cycle) that takes 1.7 periods once: the next sample
+    goes late, and the log and the counts put it on our work, not on the device."""
+    _, config, plan = make()
+    clock = ManualClock(spins=True)
+    calls = []
+
+    def slow_status(_status) -> None:
+        calls.append(1)
+        if len(calls) == 3:
+            clock.advance(1.7 * PERIOD_S)
+
+    out = io.StringIO()
+    log = StreamLog(out, plan.channels, plan.units, plan.rate_hz)
+    device = LoopbackDevice(config)
+    streamer = Streamer(device, config, plan, clock=clock, log=log, on_status=slow_status)
+    st_ = streamer.run().stats
+    assert st_.missed_after_work == 1 and st_.missed_after_device == 0
+    slow = [line for line in out.getvalue().splitlines() if "slow cycle:" in line]
+    assert len(slow) == 1 and "our own work 17.0" in slow[0]
 
 
 class OversleepingClock(ManualClock):

@@ -107,6 +107,7 @@ class Pacer:
         self.last_stall = (0.0, 0.0)
         self.woke_from_stall = False
         self.entered_late = False  # the last wait began after its deadline (work overran)
+        self.overran_s = 0.0  # by how much it began after its deadline
         self.overslept_s = 0.0  # how much later than asked its sleep returned
         self.longest_idle_s = 0.0  # its longest single call of the idle work
 
@@ -124,6 +125,7 @@ class Pacer:
         now = self.clock.now()
         remaining = deadline - now
         self.entered_late = remaining < 0
+        self.overran_s = max(0.0, -remaining)
         self.overslept_s = 0.0
         self.longest_idle_s = 0.0
         spin_s = self.spin_s if self.clock.spins else 0.0

@@ -140,6 +140,9 @@ class StreamStats:
     stall_total_s: float = 0.0
     missed_in_stalls: int = 0  # missed deadlines whose deadline passed during a stall
     missed_after_work: int = 0  # missed because the cycle before (send, read, log) overran
+    #: of those, the ones where the device's send and read alone took that cycle past the
+    #: deadline (the rest: our own work did, or its share)
+    missed_after_device: int = 0
     lateness_s: list[float] = field(default_factory=list)
     latency_s: list[float] = field(default_factory=list)
     read_s: list[float] = field(default_factory=list)  # duration of each feedback read
@@ -211,6 +214,7 @@ class StreamStats:
             "missed_deadlines": self.missed_deadlines,
             "missed_in_stalls": self.missed_in_stalls,
             "missed_after_work": self.missed_after_work,
+            "missed_after_device": self.missed_after_device,
             "stalls": self.stalls,
             "stall_max_ms": 1e3 * self.stall_max_s,
             "stall_total_ms": 1e3 * self.stall_total_s,
@@ -286,6 +290,7 @@ class Streamer(PlanRunner):
         self._awaiting: tuple[tuple[float, np.ndarray] | None, int, float] | None = None
         self._streak = 0
         self._cycle = 0
+        self._io_s = 0.0  # the device's send and read time in the current cycle
         self._phase = "open"
         self._last_follow = 0.0
         self._follow_unit = ""
@@ -405,6 +410,7 @@ class Streamer(PlanRunner):
                     "there or turn the approach on; nothing was moved"
                 )
             self._event("approach disabled: the machine is at the first sample")
+            self.pacer.restart()  # the path's deadlines from now, after this read
             self._last = (self.pacer.t0, start)
             return
         self._phase = "approach"
@@ -504,18 +510,18 @@ class Streamer(PlanRunner):
         idle = self._collect if pipelined else None
         k = 0
         pos_s = np.where(samples >= 0, samples, np.nan).astype(float)  # path position per row
-        work_began = self.clock.now()
+        work_began, self._io_s = self.clock.now(), 0.0
         while k < n:
-            work_s = self.clock.now() - work_began
+            work_s, io_s = self.clock.now() - work_began, self._io_s
             now = self.pacer.wait_until(offsets[k], idle)
-            work_began = now
+            work_began, self._io_s = now, 0.0
             due = self.pacer.due_index(offsets, k, now)
             skipped = due - k
             self.stats.skipped += skipped
             stalled = skipped >= REJOIN_AFTER and (skipped + 1) * self.period_s >= REJOIN_AFTER_S
             if stalled and np.isfinite(pos_s[k]):  # held: ramp back in
                 self._check_losses()
-                self._missed(skipped, False, work_s)
+                self._missed(skipped, False, work_s, io_s)
                 grid_s = self.pacer.t0 + float(offsets[due])  # keep the deadlines' grid
                 rows, offsets, samples, pos_s = self._rejoin(pos_s, k, grid_s)
                 n, k = rows.shape[0], 0
@@ -526,7 +532,7 @@ class Streamer(PlanRunner):
             self.stats.late += late
             self.stats.lateness_s.append(max(0.0, lateness))
             if skipped or late:
-                self._missed(skipped, late, work_s)
+                self._missed(skipped, late, work_s, io_s)
             previous = self._last
             if self._send(rows[k], int(samples[k]), float(offsets[k])):
                 if samples[k] >= 0:
@@ -576,10 +582,11 @@ class Streamer(PlanRunner):
         self.pacer.restart(grid_s)
         return rej.rows, np.arange(1, rej.rows.shape[0] + 1) * self.period_s, samples, rej.s
 
-    def _missed(self, skipped: int, late: bool, work_s: float) -> None:
+    def _missed(self, skipped: int, late: bool, work_s: float, io_s: float) -> None:
         """Count a missed deadline by its cause and log it: a stall of the process seen by the
-        pacer, the cycle before (`work_s`: from its wake-up to the next wait) running past this
-        deadline, else a late wake (slow idle work, or a sleep that returned late)."""
+        pacer, the cycle before (`work_s`: from its wake-up to the next wait, `io_s` of it in
+        the device's send and read) running past this deadline, else a late wake (slow idle
+        work, or a sleep that returned late)."""
         pacer, st = self.pacer, self.stats
         self._take_stalls()
         what = "; ".join(
@@ -601,7 +608,20 @@ class Streamer(PlanRunner):
         elif pacer.entered_late:
             st.missed_after_work += skipped + late
             send = f"; its send {1e3 * st.latency_s[-1]:.2f} ms" if st.latency_s else ""
-            self._event(f"slow cycle: the cycle before took {1e3 * work_s:.2f} ms{send}; {what}")
+            # without our own work the cycle would have ended io_s after its wake-up; a cycle
+            # with no time left at all (the first of a segment) is late from our planning
+            available_s = work_s - pacer.overran_s
+            device = 0.0 < available_s < io_s
+            st.missed_after_device += (skipped + late) * device
+            share = (
+                f"the device's send and read {1e3 * io_s:.2f} ms of it, past the deadline alone"
+                if device
+                else f"our own work {1e3 * (work_s - io_s):.2f} ms of it, the device's send and "
+                f"read {1e3 * io_s:.2f} ms"
+            )
+            self._event(
+                f"slow cycle: the cycle before took {1e3 * work_s:.2f} ms ({share}){send}; {what}"
+            )
         elif pacer.longest_idle_s > pacer.overslept_s:
             self._event(
                 f"late wake: collecting a reply took {1e3 * pacer.longest_idle_s:.2f} ms; {what}"
@@ -623,6 +643,7 @@ class Streamer(PlanRunner):
         if not self._tolerating(self.device.send, row)[0]:
             return False
         t_done = self.clock.now()  # no reset of the failure streak: a write proves nothing
+        self._io_s += t_done - t_send
         st = self.stats
         st.sent += 1
         st.latency_s.append(t_done - t_send)
@@ -638,6 +659,7 @@ class Streamer(PlanRunner):
         """Read positions (blocking), then `_measured`."""
         t_read = self.clock.now()
         done, meas = self._tolerating(self.device.read_positions)
+        self._io_s += self.clock.now() - t_read
         if done:
             self._measured(meas, previous, sample_index, t_read)
 
@@ -649,6 +671,7 @@ class Streamer(PlanRunner):
             return
         t_read = self.clock.now()
         done, sent = self._tolerating(self.device.request_positions)
+        self._io_s += self.clock.now() - t_read
         if not done:
             return
         if sent is False:  # the device holds reads back (a late reply may still come)
