@@ -200,7 +200,7 @@ def main() -> None:
                 f"{s['latency_p99_ms']:8.3f} {s['read_p50_ms']:8.3f} {s['read_p99_ms']:8.3f} "
                 f"{s['read_max_ms']:8.3f} {s['lateness_p99_ms']:8.3f} {s['cpu_percent']:6.1f} "
                 f"{s['missed_in_stalls']:7d} {s['missed_after_work']:5d} "
-                f"{s['missed_after_work'] - s['missed_after_device']:4d} {s['stalls']:6d} "
+                f"{s['missed_after_own_work']:4d} {s['stalls']:6d} "
                 f"{s['stall_max_ms']:9.2f} {s['comm_errors']:3d} errors"
                 f"  {s['outcome']} [realtime {name}]",
                 flush=True,

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from motionpath.devices.base import TransientTimeoutError
 from motionpath.devices.drivers.loopback import LoopbackDevice
 from motionpath.devices.log import StreamLog, read_log
-from motionpath.devices.pacing import ManualClock, Pacer
+from motionpath.devices.pacing import IDLE_GUARD_S, IDLE_STEP_S, ManualClock, Pacer
 from motionpath.devices.safety import plan_stop, unit_trapezoid
 from motionpath.devices.streamer import (
     DEFAULT_SPIN_S,
@@ -195,6 +195,47 @@ def test_pacer_tells_a_stall_of_the_process_from_its_own_idle_work() -> None:
     assert pacer.stall_count == 2 and pacer.stall_total_s == pytest.approx(0.0035, abs=1e-5)
 
 
+def test_a_pending_reply_is_taken_in_while_the_pacer_sleeps_not_at_its_wake() -> None:
+    """A reply due 3 ms into a 10 ms wait with a 0.05 ms spin (as under SCHED_FIFO): the idle
+    work runs every IDLE_STEP_S of the sleep while it is pending, so the reply is in within a
+    step of its arrival; then one sleep to the spin; with nothing pending, one sleep."""
+    clock = ManualClock(tick_s=1e-6, spins=True)
+    pacer = Pacer(clock, spin_s=0.00005)
+    arrives = pacer.t0 + 0.003
+    taken = []
+
+    def idle() -> bool:
+        if not taken and clock.time_s >= arrives:
+            taken.append(clock.time_s)
+        return not taken
+
+    woke = pacer.wait_until(0.010, idle)
+    assert 0 <= woke - (pacer.t0 + 0.010) < 2e-6
+    assert taken and 0 <= taken[0] - arrives <= IDLE_STEP_S + 1e-5
+    sleeps = clock.sleeps
+    pacer.wait_until(0.020, idle)
+    assert clock.sleeps == sleeps + 1
+
+
+def test_no_idle_work_begins_within_the_guard_before_a_deadline() -> None:
+    """Taking in a reply costs time: the spin does none within IDLE_GUARD_S of the deadline,
+    so a reply that comes then cannot make the send late (it is taken in after the send)."""
+    clock = ManualClock(tick_s=1e-6, spins=True)
+    pacer = Pacer(clock, spin_s=0.002)
+    deadline = pacer.t0 + 0.010
+    calls = []
+
+    def idle() -> bool:
+        calls.append(clock.time_s)
+        if clock.time_s >= deadline - 0.0001:  # the reply comes 0.1 ms before the deadline
+            clock.advance(0.0001)  # and would take 0.1 ms to take in
+        return True
+
+    woke = pacer.wait_until(0.010, idle)
+    assert 0 <= woke - deadline < 2e-6
+    assert max(calls) <= deadline - IDLE_GUARD_S and len(calls) > 100
+
+
 def test_spin_comes_from_the_argument_else_the_device_file_else_the_default() -> None:
     _, config, plan = make()
     assert Streamer(LoopbackDevice(config), config, plan).pacer.spin_s == DEFAULT_SPIN_S
@@ -271,7 +312,7 @@ def test_missed_deadlines_are_told_apart_by_cause_and_logged() -> None:
     st_ = result.stats
     assert (st_.skipped, st_.late) == (3, 1)
     assert st_.missed_in_stalls == 3 and st_.missed_by_stream == 1 and st_.missed_after_work == 1
-    assert st_.missed_after_device == 1  # the slow send alone ran past the deadline
+    assert st_.missed_after_own_work == 0  # the slow send alone ran past the deadline
     assert st_.stalls == 1 and st_.stall_max_s == pytest.approx(3.5 * PERIOD_S, abs=1e-4)
     summary = st_.summary()
     assert summary["missed_in_stalls"] == 3
@@ -328,7 +369,7 @@ def test_a_slow_cycle_of_our_own_work_is_told_from_the_devices() -> None:
     device = LoopbackDevice(config)
     streamer = Streamer(device, config, plan, clock=clock, log=log, on_status=slow_status)
     st_ = streamer.run().stats
-    assert st_.missed_after_work == 1 and st_.missed_after_device == 0
+    assert st_.missed_after_work == 1 and st_.missed_after_own_work == 1
     slow = [line for line in out.getvalue().splitlines() if "slow cycle:" in line]
     assert len(slow) == 1 and "our own work 17.0" in slow[0]
 

@@ -173,8 +173,8 @@ def run(args: argparse.Namespace) -> int:
             else ""
         )
         + (
-            f"; {s['missed_after_work']} after a slow cycle ({s['missed_after_device']} of "
-            "them the device's send and read alone), see the log"
+            f"; {s['missed_after_work']} after a slow cycle ({s['missed_after_own_work']} of "
+            "them by our own work), see the log"
             if s["missed_after_work"]
             else ""
         )

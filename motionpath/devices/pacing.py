@@ -85,6 +85,12 @@ class ManualClock:
 
 #: A gap between two consecutive clock reads of the spin loop longer than this is a stall.
 STALL_S = 0.0002
+#: While idle work is pending (a reply awaited) and the wait sleeps, it sleeps in steps this
+#: long and does the work between them, so a reply is taken in as it comes, not at the wake.
+IDLE_STEP_S = 0.0002
+#: No idle work is begun this close to a deadline: taking in a reply (~0.1 ms in Python) would
+#: make the send late; a reply that comes this late is taken in after the send instead.
+IDLE_GUARD_S = 0.00015
 
 
 class Pacer:
@@ -114,21 +120,25 @@ class Pacer:
     def restart(self, t0: float | None = None) -> None:
         self.t0 = self.clock.now() if t0 is None else t0
 
-    def wait_until(self, offset_s: float, idle: Callable[[], None] | None = None) -> float:
+    def wait_until(self, offset_s: float, idle: Callable[[], bool] | None = None) -> float:
         """Block until t0 + offset_s; returns the clock's time on waking (>= the deadline).
 
-        `idle` (e.g. collecting a reply) is called once first, then on every turn of the spin.
+        `idle` (e.g. collecting a reply; returns whether more of it is pending) is called once
+        first, then every IDLE_STEP_S of the sleep while it is pending, and on every turn of the
+        spin up to IDLE_GUARD_S before the deadline.
         """
         deadline = self.t0 + offset_s
-        if idle is not None:
-            idle()
+        pending = idle() if idle is not None else False
+        spin_s = self.spin_s if self.clock.spins else 0.0
+        while pending and deadline - self.clock.now() > spin_s + IDLE_STEP_S:
+            self.clock.sleep(IDLE_STEP_S)
+            pending = idle()
         now = self.clock.now()
         remaining = deadline - now
         self.entered_late = remaining < 0
         self.overran_s = max(0.0, -remaining)
         self.overslept_s = 0.0
         self.longest_idle_s = 0.0
-        spin_s = self.spin_s if self.clock.spins else 0.0
         if remaining > spin_s:
             self.clock.sleep(remaining - spin_s)
             woke = self.clock.now()
@@ -136,7 +146,7 @@ class Pacer:
             now = woke
         stalled, mark = False, now
         while now < deadline:
-            if idle is not None:
+            if idle is not None and deadline - now > IDLE_GUARD_S:
                 idle()
                 mark = self.clock.now()  # so that the idle work is not taken for a stall
                 self.longest_idle_s = max(self.longest_idle_s, mark - now)

@@ -358,6 +358,8 @@ class _Member:
             return
         if self.pipelined:
             if self.awaiting is not None:
+                self.collect()  # a reply that came within the pacer's guard before the sends
+            if self.awaiting is not None:
                 self.stats.reads_left_out += 1
                 return
             t_read = self.rig.clock.now()
@@ -853,10 +855,13 @@ class RigStreamer:
 
     # ----- the paced loop ------------------------------------------------------------------
 
-    def _idle(self) -> None:
+    def _idle(self) -> bool:
+        """The pacer's idle work: collect each device's reply that is in; whether any is still
+        out."""
         for m in self.members:
             if m.awaiting is not None:
                 m.collect()
+        return any(m.awaiting is not None for m in self.members)
 
     def _segment(self, seg: _Segment, interruptible: bool, count: bool = False) -> None:
         """At each deadline of `seg` send every device's row due, all before the next deadline,

@@ -140,9 +140,9 @@ class StreamStats:
     stall_total_s: float = 0.0
     missed_in_stalls: int = 0  # missed deadlines whose deadline passed during a stall
     missed_after_work: int = 0  # missed because the cycle before (send, read, log) overran
-    #: of those, the ones where the device's send and read alone took that cycle past the
-    #: deadline (the rest: our own work did, or its share)
-    missed_after_device: int = 0
+    #: of those, the ones where our own work took that cycle past the deadline (the device's
+    #: send and read alone would not have; the rest: they did, or the cycle began late)
+    missed_after_own_work: int = 0
     lateness_s: list[float] = field(default_factory=list)
     latency_s: list[float] = field(default_factory=list)
     read_s: list[float] = field(default_factory=list)  # duration of each feedback read
@@ -214,7 +214,7 @@ class StreamStats:
             "missed_deadlines": self.missed_deadlines,
             "missed_in_stalls": self.missed_in_stalls,
             "missed_after_work": self.missed_after_work,
-            "missed_after_device": self.missed_after_device,
+            "missed_after_own_work": self.missed_after_own_work,
             "stalls": self.stalls,
             "stall_max_ms": 1e3 * self.stall_max_s,
             "stall_total_ms": 1e3 * self.stall_total_s,
@@ -608,17 +608,18 @@ class Streamer(PlanRunner):
         elif pacer.entered_late:
             st.missed_after_work += skipped + late
             send = f"; its send {1e3 * st.latency_s[-1]:.2f} ms" if st.latency_s else ""
-            # without our own work the cycle would have ended io_s after its wake-up; a cycle
-            # with no time left at all (the first of a segment) is late from our planning
+            # the time the cycle had from its wake-up to this deadline: without our own work
+            # it would have ended io_s after that wake-up
             available_s = work_s - pacer.overran_s
-            device = 0.0 < available_s < io_s
-            st.missed_after_device += (skipped + late) * device
-            share = (
-                f"the device's send and read {1e3 * io_s:.2f} ms of it, past the deadline alone"
-                if device
-                else f"our own work {1e3 * (work_s - io_s):.2f} ms of it, the device's send and "
-                f"read {1e3 * io_s:.2f} ms"
-            )
+            if available_s <= 0.0:
+                share = f"it began {1e3 * -available_s:.2f} ms past this deadline already"
+            elif io_s >= available_s:
+                share = (f"the device's send and read {1e3 * io_s:.2f} ms of it, past the "
+                         "deadline alone")  # fmt: skip
+            else:
+                st.missed_after_own_work += skipped + late
+                share = (f"our own work {1e3 * (work_s - io_s):.2f} ms of it, the device's send "
+                         f"and read {1e3 * io_s:.2f} ms")  # fmt: skip
             self._event(
                 f"slow cycle: the cycle before took {1e3 * work_s:.2f} ms ({share}){send}; {what}"
             )
@@ -667,6 +668,8 @@ class Streamer(PlanRunner):
         """Pipelined feedback: start a read now, collected by `_collect` while waiting for the
         next deadlines. One read at a time: while one is out, a due read is left out."""
         if self._awaiting is not None:
+            self._collect()  # a reply that came within the pacer's guard before the send
+        if self._awaiting is not None:
             self.stats.reads_left_out += 1
             return
         t_read = self.clock.now()
@@ -679,20 +682,25 @@ class Streamer(PlanRunner):
             return
         self._awaiting = (previous, sample_index, t_read)
 
-    def _collect(self) -> None:
-        """The pacer's idle work: take the reply of the read out, once it is all here."""
+    def _collect(self) -> bool:
+        """The pacer's idle work: take the reply of the read out, once it is all here. Returns
+        whether a read is still out."""
         if self._awaiting is None:
-            return
+            return False
+        t_poll = self.clock.now()
         try:
             meas = self.device.poll_positions()
         except TransientDeviceError as exc:
             self._awaiting = None
             self._transient(exc)
-            return
+            return False
+        finally:
+            self._io_s += self.clock.now() - t_poll  # (in a wait: not this cycle's, reset)
         if meas is not None:
             previous, sample_index, t_read = self._awaiting
             self._awaiting = None
             self._measured(meas, previous, sample_index, t_read)
+        return self._awaiting is not None
 
     def _drain(self) -> None:
         """Wait for the read still out (the device's own reply timeout ends it; else dropped
