@@ -1,10 +1,12 @@
 # A camera orbits a subject at (0, 0, 1.5) m and keeps it framed (Flair-style target tracking):
 # pan and tilt are produced by `look_at`, never keyed, and checked against their limits.
-# See docs/path-format.md, "Rotations and look-at".
+# See docs/path-format.md, "Rotations and look-at". A stream plays the loop once, from rest to
+# rest: the camera runs at constant speed along its orbit, easing in and out over 3 s.
 name: orbit-look-at
 rate: 100
 closed: true
 interpolation: {type: catmull-rom}
+timing: {mode: arclength, duration: 18, ease: {in: 3, out: 3}, group: position}
 channels:
   x: {unit: m, limits: {velocity: 3, acceleration: 3}}
   y: {unit: m, limits: {velocity: 3, acceleration: 3}}

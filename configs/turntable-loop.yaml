@@ -1,10 +1,13 @@
 # A closed loop: the camera orbits a turntable while the table turns one full revolution.
 # With `closed: true` the last keyframe closes the loop: x and y return to their start, the table
 # angle advances by 360 deg per loop, and velocity and acceleration are periodic (C2 at the seam).
+# A stream plays the loop once, from rest to rest: the orbit runs at constant speed along the
+# camera's circle and eases in and out over 3 s (keyframe timing would start at 750 mm/s).
 name: Turntable orbit
 rate: 50
 closed: true
 interpolation: {type: natural}
+timing: {mode: arclength, duration: 16, ease: {in: 3, out: 3}, group: position}
 channels:
   x: {unit: mm, limits: {position: [-1600, 1600], velocity: 800, acceleration: 800}}
   y: {unit: mm, limits: {position: [-1600, 1600], velocity: 800, acceleration: 800}}

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -109,9 +110,8 @@ def test_orbit_sample_check_plot(tmp_path):
 def test_retimed_arclength_orbit_follows_the_time_law(tmp_path):
     f = tmp_path / "orbit-arc.yaml"
     f.write_text(
-        ORBIT.read_text().replace(
-            "groups:", "timing: {mode: arclength, speed: 1.5, ease: {in: 1, out: 1}}\ngroups:"
-        )
+        re.sub(r"^timing: .*$", "timing: {mode: arclength, speed: 1.5, ease: {in: 1, out: 1}}",
+               ORBIT.read_text(), flags=re.M)  # fmt: skip
     )
     out = run("sample", f, "--derivatives", "--rate", "500")
     assert out.returncode == 0, out.stderr

@@ -204,3 +204,39 @@ def test_agreement_when_the_path_starts_away_from_the_machine_on_a_jerk_limited_
         "  tilt: {axis: 2, unit: deg, limits: {velocity: 7.5, acceleration: 15, jerk: 75}}\n"
     )
     assert_agree(path_file, device_file)
+
+
+LOOP_DEVICE = """name: loop-loopback
+driver: loopback
+rate: 50
+axes:
+  x: {axis: 0, unit: mm}
+  y: {axis: 1, unit: mm}
+  table: {axis: 2, unit: deg}
+  tilt: {axis: 3, unit: deg}
+"""
+
+
+def test_a_loop_at_its_keyed_times_is_refused_by_check_alone_as_by_the_stream(tmp_path):
+    """A closed path is streamed once, from rest: `check` without a device lists the loop's
+    steps from rest under `ends` and refuses the velocity step at its first key, as the dry run
+    does (check said "within limits" and the stream refused it); the example loop, eased in and
+    out by its time law, passes both."""
+    eased = (CONFIGS / "turntable-loop.yaml").read_text()
+    timing = "timing: {mode: arclength, duration: 16, ease: {in: 3, out: 3}, group: position}\n"
+    assert timing in eased
+    path_file = tmp_path / "loop.yaml"
+    path_file.write_text(eased.replace(timing, ""))
+    device_file = tmp_path / "dev.yaml"
+    device_file.write_text(LOOP_DEVICE)
+    status, out, _ = main_cli("check", path_file)
+    assert status == 1, out
+    assert "ends (the machine is at rest before the start and after the end)" in out
+    assert "start  y      velocity step +750 mm/s from rest; a loop is streamed once" in out
+    worst = check_failures(out)[0]
+    assert "velocity step +750 mm/s at t=0.0000 s (key 0)" in worst
+    assert "a loop is streamed once, from rest to rest" in worst
+    assert assert_agree(path_file, device_file)[0] == 1
+    status, out, _ = main_cli("check", CONFIGS / "turntable-loop.yaml")
+    assert status == 0 and "result: within limits" in out
+    assert assert_agree(CONFIGS / "turntable-loop.yaml", device_file)[0] == 0

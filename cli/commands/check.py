@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(doc, indent=2))
     else:
         text = render_text(args.file, path, rate, knots, groups, limits, ok, oriented, rot_knots)
-        if jumps is None and not path.closed:
+        if jumps is None:
             text = _with_ends(text, report.ends, path)
         if jumps is not None:
             text = _with_timing(text, timed, jumps, path)
@@ -137,11 +137,13 @@ def _with_ends(text: str, ends, path) -> str:
         head.append("  every channel starts and stops with zero velocity and acceleration")
     width = max(len(n) for n in units)
     for e in ends:
-        remedy = (
-            "`ends: clamped` or `ends: rest` starts and stops at rest"
-            if e.kind == "velocity"
-            else "`ends: rest` starts and stops without one"
-        )
+        if path.closed:
+            remedy = ("a loop is streamed once, from rest: ease it in and out (`timing:` "
+                      "arclength with an ease, or fastest)")
+        elif e.kind == "velocity":
+            remedy = "`ends: clamped` or `ends: rest` starts and stops at rest"
+        else:
+            remedy = "`ends: rest` starts and stops without one"
         head.append(
             f"  t={e.time_s:9.4f} s  {e.end:<5}  {e.channel:<{width}}  {e.kind} step "
             f"{e.size:+.6g} {with_suffix(units[e.channel], e.kind)} from rest; {remedy}"

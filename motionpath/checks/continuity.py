@@ -121,8 +121,9 @@ def analyze_channels(curves: PathCurves) -> list[KnotReport]:
 
 @dataclass(frozen=True)
 class EndStep(DictRecord):
-    """A channel leaving rest with a step at an end of an open path: `size` of `kind`
-    (velocity or acceleration, unit/s^nu) as right minus left, the machine at rest outside."""
+    """A channel leaving rest with a step at an end of a path (a closed one too: a stream
+    plays a loop once): `size` of `kind` (velocity or acceleration, unit/s^nu) as right minus
+    left, the machine at rest outside."""
 
     channel: str
     end: str  # "start" or "end"
@@ -132,11 +133,10 @@ class EndStep(DictRecord):
 
 
 def end_steps(curves: PathCurves) -> list[EndStep]:
-    """The velocity and acceleration steps from rest at both ends of every channel of an open
-    path (none for a closed one), above the tolerance of the knots' classes."""
+    """The velocity and acceleration steps from rest at both ends of every channel of the path
+    (a loop's too: its seam is smooth, but a stream starts and ends at rest), above the
+    tolerance of the knots' classes."""
     path = curves.path
-    if path.closed:
-        return []
     lo, hi = path.interval
     found = []
     for ch, curve in zip(path.channels, curves.channels, strict=True):

@@ -7,8 +7,8 @@ knot is a step: a velocity step (a C0 knot) makes the acceleration unbounded the
 acceleration step (a C1 knot) the jerk, a position step the velocity, whatever the rate the path is
 sampled at. Where the limit of the derivative above is set, a step is refused and reported as what
 it is: its size, time and key (`LimitReport.step`). Rounding is no step (below `STEP_TOLERANCE` of
-the derivative's scale). An open path starts and ends at rest: a velocity (or acceleration) at its
-ends is a step from rest.
+the derivative's scale). Every path starts and ends at rest, a closed one too (a stream plays a
+loop once, from rest to rest): a velocity (or acceleration) at its ends is a step from rest.
 """
 
 from __future__ import annotations
@@ -23,6 +23,12 @@ from motionpath.splines import PiecewiseCubic, rational
 
 #: A jump counts as a step above this fraction of the derivative's scale (as continuity counts it).
 STEP_TOLERANCE = 1e-8
+#: The remedy for a loop's steps from rest at its ends (`ends:` keeps a loop periodic instead).
+LOOP_FROM_REST = (
+    "the machine is at rest (a loop is streamed once, from rest to rest): ease it in and out "
+    "with `timing: {mode: arclength, speed: ..., ease: {in: ..., out: ...}}`, or time it with "
+    "`timing: {mode: fastest}`"
+)
 
 
 def segment_extrema(curve: PiecewiseCubic, nu: int) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +134,7 @@ def check_limits(path: Path, curve: TimeCurve, rate_hz: float) -> list[LimitRepo
             value, time_s = _extreme(times, vals, kind, limit)
             step = 0.0
             if nu > 0 and dense is None:
-                kt, sizes = steps(curve.channels[i], nu - 1, not path.closed, hi - lo)
+                kt, sizes = steps(curve.channels[i], nu - 1, True, hi - lo)
                 if sizes.size:
                     j = int(np.argmax(np.abs(sizes)))
                     step, time_s = float(sizes[j]), float(kt[j])
@@ -142,7 +148,7 @@ def check_limits(path: Path, curve: TimeCurve, rate_hz: float) -> list[LimitRepo
                     time_s,
                     not step and within(kind, limit, value),
                     ch.unit,
-                    note=step_cause(ch, nu - 1, time_s, (lo, hi)) if step else "",
+                    note=step_cause(ch, nu - 1, time_s, (lo, hi), path.closed) if step else "",
                     step=step,
                     key=key_at(path.keyframe_time_s, time_s) if step else None,
                 )  # fmt: skip
@@ -150,14 +156,19 @@ def check_limits(path: Path, curve: TimeCurve, rate_hz: float) -> list[LimitRepo
     return reports
 
 
-def step_cause(channel, nu: int, time_s: float, interval: tuple[float, float]) -> str:
-    """Why the nu-th derivative of `channel` steps at time_s, and the change that removes it."""
+def step_cause(
+    channel, nu: int, time_s: float, interval: tuple[float, float], closed: bool = False
+) -> str:
+    """Why the nu-th derivative of `channel` steps at time_s, and the change that removes it
+    (`closed`: the channel's path is a loop)."""
     interp = channel.interpolation
     k = channel.keys
     span = interval[1] - interval[0]
     at_end = min(abs(time_s - interval[0]), abs(time_s - interval[1])) <= 1e-9 * span
     if at_end:
         side = "starts" if abs(time_s - interval[0]) <= 1e-9 * span else "stops"
+        if closed and nu in (1, 2):
+            return f"it {side} {'moving' if nu == 1 else 'accelerating'} where " + LOOP_FROM_REST
         if nu == 1:
             return (
                 f"it {side} moving where the machine is at rest: `ends: clamped` or "
