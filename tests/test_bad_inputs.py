@@ -450,6 +450,12 @@ def test_misspelt_keys_in_path_files_suggest_the_right_one(tmp_path, old, new, a
             "5:5",
             "closed path: channel 'x' needs at least 3 keys",
         ),
+        (  # ignored before: a loop is periodic through its seam, it has no ends
+            "closed: true\nchannels:\n  x: {interpolation: {type: natural, ends: rest}}\n"
+            "keyframes:\n  - {t: 0, x: 0}\n  - {t: 1, x: 5}\n  - {t: 2, x: 0}\n",
+            "3:44",
+            "closed path: `ends:` has no meaning on a loop",
+        ),
         (
             "channels: {x: {unit: mm}, y: {unit: mm}}\ngroups: {position: [x, y]}\n"
             "timing: {mode: arclength, speed: 1}\nkeyframes:\n  - {t: 0, x: 1, y: 2}\n"
@@ -486,6 +492,7 @@ def test_misspelt_keys_in_path_files_suggest_the_right_one(tmp_path, old, new, a
     ],
     ids=[
         "closed-two-keys",
+        "closed-with-ends",
         "arclength-zero-length",
         "arclength-step",
         "arclength-unit-mismatch",

@@ -11,10 +11,11 @@ from motionpath.sampling.samples import sample
 
 
 def path_with(kind, extra_key="", limits="", closed=False, ends="clamped"):
+    ends_key = "" if closed else f", ends: {ends}"  # a loop has no ends (refused there)
     return parse_path(
         f"""
 closed: {str(closed).lower()}
-interpolation: {{type: {kind}, ends: {ends}}}
+interpolation: {{type: {kind}{ends_key}}}
 channels:
   x: {{unit: mm{", limits: {" + limits + "}" if limits else ""}}}
   y: {{unit: mm}}

@@ -97,13 +97,15 @@ def path_text(draw) -> str:
     for s in steps:
         times.append(times[-1] + s)
     kind = draw(st.sampled_from(INTERPOLATIONS))
+    closed = draw(st.integers(0, 3)) == 0  # a loop: streamed once, from rest to rest
     ends = draw(st.sampled_from(("clamped", "natural")))
-    interp = f"{{type: {kind}, ends: {ends}"
+    interp = f"{{type: {kind}" + ("" if closed else f", ends: {ends}")
     if kind == "kochanek-bartels":
         for p in ("tension", "continuity", "bias"):
             interp += f", {p}: {num(draw(st.floats(-0.5, 0.5)))}"
     interp += "}"
-    lines = ["name: random", f"interpolation: {interp}", "channels:"]
+    lines = ["name: random", f"closed: {str(closed).lower()}", f"interpolation: {interp}",
+             "channels:"]  # fmt: skip
     for ch in CHANNELS:
         lim = draw(limits_text(-60.0, 60.0, 1.0))
         lines.append(f"  {ch}: {{unit: deg" + (f", limits: {lim}" if lim else "") + "}")
@@ -139,6 +141,35 @@ def test_check_with_the_device_and_the_dry_run_always_agree(path: str, device: s
         worst = check_failures(out)[0]
         whose = "device" if "the device limit" in worst else "path"
         event(f"worst: {worst.split()[1]} ({whose} limit)")
+
+
+BARE_DEVICE = """name: bare-loopback
+driver: loopback
+rate: 100
+axes:
+  pan: {axis: 1, unit: deg}
+  tilt: {axis: 2, unit: deg}
+"""
+
+
+@settings(max_examples=40, deadline=None)
+@given(path=path_text())
+def test_check_alone_and_the_dry_run_agree_on_a_device_without_limits(path: str) -> None:
+    """The path's own limits only, at one rate: `check PATH` (exact on the curves) refuses
+    exactly when the stream's pre-flight of the samples sent does (a loop's steps from rest
+    at its ends were one place where they did not)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path_file, device_file = Path(tmp, "path.yaml"), Path(tmp, "device.yaml")
+        path_file.write_text(path)
+        device_file.write_text(BARE_DEVICE)
+        c_status, c_out, c_err = main_cli("check", path_file, "--rate", "100")
+        s_status, _, s_err = main_cli("stream", path_file, "--device", device_file, "--dry-run")
+    assert c_status in (0, 1) and s_status in (0, 1), (c_err, s_err)
+    assert (c_status == 0) == (s_status == 0), (
+        f"check exited {c_status}, the dry run {s_status}\n--- check:\n{c_out}\n"
+        f"--- dry run:\n{s_err}\n--- path:\n{path}"
+    )
+    event("loop" if "closed: true" in path else "open")
 
 
 # ----------------------------------------------------------------------------- examples
@@ -240,3 +271,25 @@ def test_a_loop_at_its_keyed_times_is_refused_by_check_alone_as_by_the_stream(tm
     status, out, _ = main_cli("check", CONFIGS / "turntable-loop.yaml")
     assert status == 0 and "result: within limits" in out
     assert assert_agree(CONFIGS / "turntable-loop.yaml", device_file)[0] == 0
+
+
+def test_a_velocity_step_is_refused_where_only_a_jerk_limit_is_set(tmp_path):
+    """Found by the property above: natural ends leave the machine moving at its ends (here
+    -2.5 deg/s at the last key) where it is at rest; with only a jerk limit set, `check` looked
+    for acceleration steps alone and passed it, the stream's pre-flight refused it (its jerk is
+    unbounded: a step of a lower derivative)."""
+    path_file = tmp_path / "path.yaml"
+    path_file.write_text(
+        "name: jerk only\ninterpolation: {type: natural, ends: natural}\nchannels:\n"
+        "  pan: {unit: deg}\n  tilt: {unit: deg, limits: {jerk: 50}}\nkeyframes:\n"
+        "  - {t: 0, pan: 0, tilt: 0}\n  - {t: 0.5, pan: 0, tilt: 0}\n"
+        "  - {t: 1, pan: 0, tilt: 0}\n  - {t: 1.5, pan: 0, tilt: 1}\n"
+    )
+    device_file = tmp_path / "device.yaml"
+    device_file.write_text(BARE_DEVICE)
+    status, out, _ = main_cli("check", path_file)
+    assert status == 1, out
+    worst = check_failures(out)[0]
+    assert worst.startswith("tilt velocity step -2.53333 deg/s at t=1.5000 s (key 3): its jerk")
+    s_status, _, _ = main_cli("stream", path_file, "--device", device_file, "--dry-run")
+    assert s_status == 1

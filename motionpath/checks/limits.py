@@ -5,10 +5,12 @@ segment), so nothing between samples escapes; on rational (NURBS) curves too, fr
 of the next derivative's numerator polynomial (`splines.rational.segment_extrema`). A jump at a
 knot is a step: a velocity step (a C0 knot) makes the acceleration unbounded there, an
 acceleration step (a C1 knot) the jerk, a position step the velocity, whatever the rate the path is
-sampled at. Where the limit of the derivative above is set, a step is refused and reported as what
-it is: its size, time and key (`LimitReport.step`). Rounding is no step (below `STEP_TOLERANCE` of
-the derivative's scale). Every path starts and ends at rest, a closed one too (a stream plays a
-loop once, from rest to rest): a velocity (or acceleration) at its ends is a step from rest.
+sampled at; and every derivative above it (a velocity step makes the jerk unbounded too). Where
+the limit of any derivative above is set, a step is refused and reported as what it is: its size,
+time and key (`LimitReport.step`, the lowest derivative that steps). Rounding is no step (below
+`STEP_TOLERANCE` of the derivative's scale). Every path starts and ends at rest, a closed one too
+(a stream plays a loop once, from rest to rest): a velocity (or acceleration) at its ends is a
+step from rest.
 """
 
 from __future__ import annotations
@@ -132,13 +134,15 @@ def check_limits(path: Path, curve: TimeCurve, rate_hz: float) -> list[LimitRepo
                 t2, v2 = segment_extrema(curve.channels[i], nu)
                 times, vals = t2[:, 0], v2[:, 0]
             value, time_s = _extreme(times, vals, kind, limit)
-            step = 0.0
-            if nu > 0 and dense is None:
-                kt, sizes = steps(curve.channels[i], nu - 1, True, hi - lo)
+            step, order = 0.0, nu - 1
+            # a step of any lower derivative makes this one unbounded: the lowest that steps
+            for order in range(nu) if dense is None else ():
+                kt, sizes = steps(curve.channels[i], order, True, hi - lo)
                 if sizes.size:
                     j = int(np.argmax(np.abs(sizes)))
                     step, time_s = float(sizes[j]), float(kt[j])
                     value = float(np.copysign(np.inf, step))
+                    break
             reports.append(
                 LimitReport(
                     ch.name,
@@ -148,9 +152,10 @@ def check_limits(path: Path, curve: TimeCurve, rate_hz: float) -> list[LimitRepo
                     time_s,
                     not step and within(kind, limit, value),
                     ch.unit,
-                    note=step_cause(ch, nu - 1, time_s, (lo, hi), path.closed) if step else "",
+                    note=step_cause(ch, order, time_s, (lo, hi), path.closed) if step else "",
                     step=step,
                     key=key_at(path.keyframe_time_s, time_s) if step else None,
+                    step_order=order if step and order != nu - 1 else None,
                 )  # fmt: skip
             )
     return reports

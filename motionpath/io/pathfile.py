@@ -110,6 +110,22 @@ def _channels(root: YMap, default: Interpolation) -> list[tuple[str, str, Limits
     return out
 
 
+def _refuse_ends_on_a_loop(root: YMap) -> None:
+    """`ends:` says how an open curve starts and stops; a loop's is periodic through its seam,
+    so an `ends:` there (which would be ignored) is refused at its line and column."""
+    chans = root.get("channels")
+    specs = list(chans.values()) if isinstance(chans, YMap) else []
+    for owner in (root, *specs):
+        m = owner.get("interpolation") if isinstance(owner, YMap) else None
+        if isinstance(m, YMap) and "ends" in m:
+            raise PathFileError(
+                "closed path: `ends:` has no meaning on a loop (its curve is periodic through "
+                "the seam); to start and stop at rest, ease it in and out with `timing:` "
+                "(arclength with an ease, or fastest)",
+                m.at("ends"),
+            )
+
+
 def _wrap_period(spec: YMap, unit: str, what: str) -> float | None:
     """`wrap: true` (360 deg or 2 pi rad by the unit) or `wrap: PERIOD` in the channel's unit."""
     if "wrap" not in spec or spec["wrap"] is False:
@@ -190,6 +206,8 @@ def path_from_data(root: Any, file: str) -> Path:
         raise PathFileError(f"name must be text, got {kind_of(name)}", root.at("name"))
     default = parse_interpolation(root, Interpolation(), "`interpolation`", FAMILIES)
     channels = _channels(root, default)
+    if closed:
+        _refuse_ends_on_a_loop(root)
     orientation = declare_orientation(root, channels)  # rotations, look-at: rotationfile.py
     world = declare_rig(root, channels, orientation.names)  # space: world: rigsection.py
     produced = set(orientation.produced) | {p.name for p in (world.produced if world else ())}

@@ -83,13 +83,18 @@ class LimitReport:
     #: the rate (a C0 knot, or a velocity at an end where the machine is at rest); 0.0 for none
     step: float = 0.0
     key: int | None = None  # the keyframe the step is at, when it is at one
+    #: the derivative order that steps, when lower than the one below this kind (a velocity
+    #: step makes the jerk unbounded too); None: the one below
+    step_order: int | None = None
 
     @property
     def step_kind(self) -> str:
         """What steps: `velocity` for an acceleration limit (`angular_velocity` for an
-        angular acceleration limit)."""
+        angular acceleration limit), or the lower derivative of `step_order`."""
         if self.kind == "angular_acceleration":
             return "angular_velocity"
+        if self.step_order is not None:
+            return KINDS[self.step_order]
         return KINDS[DERIVATIVE_ORDER[self.kind] - 1]
 
     @property
