@@ -210,15 +210,26 @@ def test_time_chunks_of_a_retimed_path_cover_it_once():
 
 
 @pytest.mark.slow  # a look-at path's fastest law and its check: about 1 s
-def test_the_fastest_law_keeps_a_look_ats_limits_too():
+def test_the_fastest_law_keeps_a_look_ats_limits_too(tmp_path):
     """The fastest law is the position channels'; a look-at's pan and tilt (not in its bounds)
     used to exceed theirs under it (pan velocity 114% of its limit on configs/orbit-look-at.yaml
     with --fastest). Now the law is slowed as a whole until they keep them, on its samples."""
-    status, out, _ = main_cli("check", "configs/orbit-look-at.yaml", "--fastest")
+    # without pan's jerk limit: the law is the channels' (velocity + acceleration), which steps
+    # u'' at its start, so a jerk limit of a produced channel is not kept by it (a step of pan's
+    # acceleration from rest: `check` refuses it on the samples sent, as the stream does)
+    text = (CONFIGS / "orbit-look-at.yaml").read_text()
+    jerked = "pan: {unit: deg, limits: {velocity: 60, acceleration: 60, jerk: 200}}"
+    assert jerked in text
+    f = tmp_path / "orbit.yaml"
+    f.write_text(text.replace(jerked, "pan: {unit: deg, limits: {velocity: 60, acceleration: 60}}"))
+    status, out, _ = main_cli("check", f, "--fastest")
     assert status == 0, out
     assert "result: within limits" in out
     pan = re.search(r"pan\s+velocity\s+limit 60 deg/s\s+worst \S+ at t=\S+ s\s+ok \((\d+)%\)", out)
     assert pan is not None and 99 <= int(pan.group(1)) <= 100, out  # as fast as the pan allows
+    # with it (the file as it is): refused, as the stream refuses it (a gap of #16, in its note)
+    status, out, _ = main_cli("check", "configs/orbit-look-at.yaml", "--fastest")
+    assert status == 1 and "pan jerk" in out.split("result: LIMITS EXCEEDED")[1], out
 
 
 @pytest.mark.slow  # a world path's joints under IK, fitted and checked: about 3 s

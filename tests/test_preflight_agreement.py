@@ -11,6 +11,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
@@ -170,6 +171,45 @@ def test_check_alone_and_the_dry_run_agree_on_a_device_without_limits(path: str)
         f"--- dry run:\n{s_err}\n--- path:\n{path}"
     )
     event("loop" if "closed: true" in path else "open")
+
+
+@st.composite
+def retimed_path_text(draw) -> str:
+    """A random path of `path_text` under a time law: fastest, or constant speed along the
+    two channels' curve with eases."""
+    text = draw(path_text())
+    if draw(st.booleans()):
+        law = "timing: {mode: fastest}\n"
+    else:
+        ease = num(draw(st.floats(0.0, 0.5)))
+        law = (f"timing: {{mode: arclength, duration: {num(draw(st.floats(1.0, 6.0)))}, "
+               f"ease: {{in: {ease}, out: {ease}}}, group: g}}\n")  # fmt: skip
+        text = text.replace("channels:", "groups: {g: [pan, tilt]}\nchannels:")
+    return text.replace("keyframes:", law + "keyframes:")
+
+
+@pytest.mark.slow  # 40 laws, fastest among them, checked and dry-run: a few seconds
+@settings(max_examples=40, deadline=None)
+@given(path=retimed_path_text())
+def test_check_alone_and_the_dry_run_agree_under_a_time_law_too(path: str) -> None:
+    """As above, under fastest and arc-length laws: `check` looked at the law's samples only,
+    and passed a path whose pan acceleration peaked between two of them (13,400 deg/s^2 at a
+    near-cusp of a loose Kochanek-Bartels loop, 963 at the samples), which the stream refused
+    by the samples' finite differences (2,277 against 1,563). Now check looks at those too."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path_file, device_file = Path(tmp, "path.yaml"), Path(tmp, "device.yaml")
+        path_file.write_text(path)
+        device_file.write_text(BARE_DEVICE)
+        c_status, c_out, c_err = main_cli("check", path_file, "--rate", "100")
+        s_status, _, s_err = main_cli("stream", path_file, "--device", device_file, "--dry-run")
+    if c_status == 2:  # refused as input (e.g. fastest with nothing limited that moves)
+        assert s_status == 2, (c_err, s_err)
+        return
+    assert (c_status == 0) == (s_status == 0), (
+        f"check exited {c_status}, the dry run {s_status}\n--- check:\n{c_out}\n"
+        f"--- dry run:\n{s_err}\n--- path:\n{path}"
+    )
+    event("fastest" if "fastest" in path else "arclength")
 
 
 # ----------------------------------------------------------------------------- examples

@@ -33,7 +33,12 @@ from motionpath.checks.continuity import (
     analyze_groups,
     end_steps,
 )
-from motionpath.checks.device_limits import AxisLimits, combined_limits, trajectory_reports
+from motionpath.checks.device_limits import (
+    AxisLimits,
+    combined_limits,
+    trajectory_reports,
+)
+from motionpath.checks.device_limits import axis_limits as one_axis_limits
 from motionpath.checks.limits import check_limits
 from motionpath.checks.stream_jumps import StreamJump, stream_jumps
 from motionpath.curves.build import PathCurves, build_curves
@@ -44,7 +49,7 @@ from motionpath.model.device import DeviceConfig
 from motionpath.model.limits import LimitReport, Limits
 from motionpath.model.path import Path
 from motionpath.model.timing import DEFAULT_RATE_HZ, MAX_RATE_HZ, TimeLaw
-from motionpath.sampling.samples import TimeCurve, sample
+from motionpath.sampling.samples import TimeCurve, sample, sample_count
 from motionpath.timing.laws import dense_limit_reports, timed_curve
 from motionpath.timing.retime import RetimedCurve
 
@@ -169,6 +174,8 @@ def preflight(
         idx = [stream_path.index_of(a.channel) for a in device.axes]
         time_s, positions = samples.time_s, samples.position[:, idx]
         reports += _sent_sample_reports(time_s, positions, list(axis_limits), reports)
+    elif isinstance(timed, RetimedCurve):
+        reports += _retimed_sample_reports(stream_path, checked, stream_curve, rate, reports)
     jumps = tuple(stream_jumps(timed)) if isinstance(timed, RetimedCurve) else None
     return Preflight(
         path, curves, law, rate, timed, oriented, stream_path, stream_curve, tuple(reports),
@@ -220,6 +227,31 @@ def _sourced(reports: list[LimitReport], axis_limits: tuple[AxisLimits, ...]) ->
         else dataclasses.replace(r, source="path")
         for r in reports
     ]
+
+
+#: Up to this many samples, a retimed path's samples are checked without a device as a stream
+#: checks those it sends (their finite differences, from rest); a longer one on its samples
+#: only (the stream's pre-flight still checks what it sends).
+SENT_SAMPLES_CHECKED = 2_000_000
+
+
+def _retimed_sample_reports(
+    stream_path: Path,
+    checked: Path,
+    stream_curve: TimeCurve,
+    rate_hz: float,
+    found: list[LimitReport],
+) -> list[LimitReport]:
+    """Without a device, what any stream of a retimed path at rate_hz would send, against the
+    path's own limits: so that `check` refuses exactly what a device without limits of its
+    own would (a time law's peak between two samples shows in their finite differences)."""
+    limited = [c for c in checked.channels if not c.limits.empty]
+    if not limited or sample_count(stream_curve.interval, rate_hz) > SENT_SAMPLES_CHECKED:
+        return []
+    samples = sample(stream_curve, stream_path.channel_names, rate_hz)
+    idx = [stream_path.index_of(c.name) for c in limited]
+    limits = [one_axis_limits(c.name, c.unit, c.limits, Limits()) for c in limited]
+    return _sent_sample_reports(samples.time_s, samples.position[:, idx], limits, found)
 
 
 def _sent_sample_reports(
