@@ -144,13 +144,32 @@ def test_check_with_the_device_and_the_dry_run_always_agree(path: str, device: s
         event(f"worst: {worst.split()[1]} ({whose} limit)")
 
 
-BARE_DEVICE = """name: bare-loopback
-driver: loopback
-rate: 100
-axes:
-  pan: {axis: 1, unit: deg}
-  tilt: {axis: 2, unit: deg}
-"""
+def loopback_device(rate_hz: int, units: dict[str, str]) -> str:
+    """A loopback device file with one axis per channel (`units`: name -> unit), no limits of
+    its own."""
+    axes = "".join(f"  {name}: {{axis: {i}, unit: {unit}}}\n" for i, (name, unit) in
+                   enumerate(units.items()))  # fmt: skip
+    return f"name: loopback\ndriver: loopback\nrate: {rate_hz}\naxes:\n{axes}"
+
+
+BARE_DEVICE = loopback_device(100, {"pan": "deg", "tilt": "deg"})
+
+
+def check_alone_vs_dry_run(path: str) -> tuple[int, int]:
+    """`check PATH --rate 100` and the dry run to BARE_DEVICE: both statuses, after asserting
+    that one refuses exactly when the other does (as input, exit 2, or on a limit, exit 1)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path_file, device_file = Path(tmp, "path.yaml"), Path(tmp, "device.yaml")
+        path_file.write_text(path)
+        device_file.write_text(BARE_DEVICE)
+        c_status, c_out, c_err = main_cli("check", path_file, "--rate", "100")
+        s_status, _, s_err = main_cli("stream", path_file, "--device", device_file, "--dry-run")
+    assert (c_status == 2) == (s_status == 2), (c_err, s_err)
+    assert (c_status == 0) == (s_status == 0), (
+        f"check exited {c_status}, the dry run {s_status}\n--- check:\n{c_out}\n"
+        f"--- dry run:\n{s_err}\n--- path:\n{path}"
+    )
+    return c_status, s_status
 
 
 @settings(max_examples=40, deadline=None)
@@ -159,17 +178,7 @@ def test_check_alone_and_the_dry_run_agree_on_a_device_without_limits(path: str)
     """The path's own limits only, at one rate: `check PATH` (exact on the curves) refuses
     exactly when the stream's pre-flight of the samples sent does (a loop's steps from rest
     at its ends were one place where they did not)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        path_file, device_file = Path(tmp, "path.yaml"), Path(tmp, "device.yaml")
-        path_file.write_text(path)
-        device_file.write_text(BARE_DEVICE)
-        c_status, c_out, c_err = main_cli("check", path_file, "--rate", "100")
-        s_status, _, s_err = main_cli("stream", path_file, "--device", device_file, "--dry-run")
-    assert c_status in (0, 1) and s_status in (0, 1), (c_err, s_err)
-    assert (c_status == 0) == (s_status == 0), (
-        f"check exited {c_status}, the dry run {s_status}\n--- check:\n{c_out}\n"
-        f"--- dry run:\n{s_err}\n--- path:\n{path}"
-    )
+    assert check_alone_vs_dry_run(path)[0] in (0, 1)  # every such file is valid input
     event("loop" if "closed: true" in path else "open")
 
 
@@ -195,21 +204,10 @@ def test_check_alone_and_the_dry_run_agree_under_a_time_law_too(path: str) -> No
     """As above, under fastest and arc-length laws: `check` looked at the law's samples only,
     and passed a path whose pan acceleration peaked between two of them (13,400 deg/s^2 at a
     near-cusp of a loose Kochanek-Bartels loop, 963 at the samples), which the stream refused
-    by the samples' finite differences (2,277 against 1,563). Now check looks at those too."""
-    with tempfile.TemporaryDirectory() as tmp:
-        path_file, device_file = Path(tmp, "path.yaml"), Path(tmp, "device.yaml")
-        path_file.write_text(path)
-        device_file.write_text(BARE_DEVICE)
-        c_status, c_out, c_err = main_cli("check", path_file, "--rate", "100")
-        s_status, _, s_err = main_cli("stream", path_file, "--device", device_file, "--dry-run")
-    if c_status == 2:  # refused as input (e.g. fastest with nothing limited that moves)
-        assert s_status == 2, (c_err, s_err)
-        return
-    assert (c_status == 0) == (s_status == 0), (
-        f"check exited {c_status}, the dry run {s_status}\n--- check:\n{c_out}\n"
-        f"--- dry run:\n{s_err}\n--- path:\n{path}"
-    )
-    event("fastest" if "fastest" in path else "arclength")
+    by the samples' finite differences (2,277 against 1,563). Now check looks at those too.
+    Some are refused as input by both (fastest with nothing limited that moves)."""
+    status, _ = check_alone_vs_dry_run(path)
+    event(("fastest" if "fastest" in path else "arclength") + (" input refused" * (status == 2)))
 
 
 # ----------------------------------------------------------------------------- examples
@@ -277,15 +275,7 @@ def test_agreement_when_the_path_starts_away_from_the_machine_on_a_jerk_limited_
     assert_agree(path_file, device_file)
 
 
-LOOP_DEVICE = """name: loop-loopback
-driver: loopback
-rate: 50
-axes:
-  x: {axis: 0, unit: mm}
-  y: {axis: 1, unit: mm}
-  table: {axis: 2, unit: deg}
-  tilt: {axis: 3, unit: deg}
-"""
+LOOP_DEVICE = loopback_device(50, {"x": "mm", "y": "mm", "table": "deg", "tilt": "deg"})
 
 
 def test_a_loop_at_its_keyed_times_is_refused_by_check_alone_as_by_the_stream(tmp_path):
