@@ -506,6 +506,18 @@ def _acceleration_ratio(nodes: NodeAccelerations, b: np.ndarray) -> float:
     return worst
 
 
+def _jerk_stop_caps(curves: PathCurves, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cap (N+1,) on u'^2 for `velocity_acceleration_profile`, the grid indices where it is 0):
+    a jerk-limited law stops at both ends, where a velocity jumps and where a jerk-limited
+    channel's acceleration would step (`acceleration_stops`); elsewhere no cap."""
+    stops = np.unique(np.concatenate([[0, grid.size - 1], _stop_knots(curves, grid),
+                                      acceleration_stops(curves, grid)])).astype(int)  # fmt: skip
+    u0, u1 = curves.interval
+    cap = np.full(grid.size, (1e6 * (u1 - u0)) ** 2)
+    cap[stops] = 0.0
+    return cap, stops
+
+
 def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
     """The jerk-limited law of `jerk_slp` on any path, repaired where its continuous jerk
     exceeds a limit: the jerk bounds of the intervals it exceeds on (and their neighbours) are
@@ -516,22 +528,15 @@ def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
     u0, u1 = curves.interval
     grid = slp_grid(curves)
     # the velocity + acceleration profile bounds any jerk-limited one from above
-    stops = np.unique(np.concatenate([[0, grid.size - 1],
-                                      _stop_knots(curves, grid),
-                                      acceleration_stops(curves, grid)])).astype(int)  # fmt: skip
-    cap = np.full(grid.size, (1e6 * (u1 - u0)) ** 2)
-    cap[stops] = 0.0
+    cap, stops = _jerk_stop_caps(curves, grid)
     upper, _ = velocity_acceleration_profile(curves, grid, cap)
     if np.count_nonzero(upper <= 0.0) > stops.size:
         # the coarse grid's conservative interval bounds pinched it to rest between stops:
         # computed on the usual fine grid instead and read off at the nodes (it is linear in u
         # between its own)
         fine, _ = _grid(curves, cosine=False)
-        cap = np.full(fine.size, (1e6 * (u1 - u0)) ** 2)
-        cap[[0, -1]] = 0.0
-        cap[_stop_knots(curves, fine)] = 0.0
-        cap[acceleration_stops(curves, fine)] = 0.0
-        upper = np.interp(grid, fine, velocity_acceleration_profile(curves, fine, cap)[0])
+        fine_cap, _ = _jerk_stop_caps(curves, fine)
+        upper = np.interp(grid, fine, velocity_acceleration_profile(curves, fine, fine_cap)[0])
         upper[stops] = 0.0
     nodes = NodeAccelerations(curves, grid)
     b, _ = jerk_profile(nodes, upper, _feasible_start(nodes, upper, False))
