@@ -38,7 +38,7 @@ from motionpath.checks.device_limits import (
     combined_limits,
     trajectory_reports,
 )
-from motionpath.checks.device_limits import axis_limits as one_axis_limits
+from motionpath.checks.device_limits import axis_limits as path_axis_limits
 from motionpath.checks.limits import check_limits
 from motionpath.checks.stream_jumps import StreamJump, stream_jumps
 from motionpath.curves.build import PathCurves, build_curves
@@ -175,7 +175,7 @@ def preflight(
         time_s, positions = samples.time_s, samples.position[:, idx]
         reports += _sent_sample_reports(time_s, positions, list(axis_limits), reports)
     elif isinstance(timed, RetimedCurve):
-        reports += _retimed_sample_reports(stream_path, checked, stream_curve, rate, reports)
+        reports += _retimed_sample_reports(stream_path, stream_curve, rate, reports)
     jumps = tuple(stream_jumps(timed)) if isinstance(timed, RetimedCurve) else None
     return Preflight(
         path, curves, law, rate, timed, oriented, stream_path, stream_curve, tuple(reports),
@@ -236,21 +236,17 @@ SENT_SAMPLES_CHECKED = 2_000_000
 
 
 def _retimed_sample_reports(
-    stream_path: Path,
-    checked: Path,
-    stream_curve: TimeCurve,
-    rate_hz: float,
-    found: list[LimitReport],
+    stream_path: Path, stream_curve: TimeCurve, rate_hz: float, found: list[LimitReport]
 ) -> list[LimitReport]:
     """Without a device, what any stream of a retimed path at rate_hz would send, against the
     path's own limits: so that `check` refuses exactly what a device without limits of its
     own would (a time law's peak between two samples shows in their finite differences)."""
-    limited = [c for c in checked.channels if not c.limits.empty]
+    limited = [c for c in stream_path.channels if not c.limits.empty]
     if not limited or sample_count(stream_curve.interval, rate_hz) > SENT_SAMPLES_CHECKED:
         return []
     samples = sample(stream_curve, stream_path.channel_names, rate_hz)
     idx = [stream_path.index_of(c.name) for c in limited]
-    limits = [one_axis_limits(c.name, c.unit, c.limits, Limits()) for c in limited]
+    limits = [path_axis_limits(c.name, c.unit, c.limits, Limits()) for c in limited]
     return _sent_sample_reports(samples.time_s, samples.position[:, idx], limits, found)
 
 
