@@ -6,6 +6,7 @@ import argparse
 import json
 
 from motionpath.model.limits import with_suffix
+from motionpath.model.timing import LOOP_EASE
 from motionpath_cli.commands._common import (
     HelpFormatter,
     add_fastest_argument,
@@ -138,8 +139,7 @@ def _with_ends(text: str, ends, path) -> str:
     width = max(len(n) for n in units)
     for e in ends:
         if path.closed:
-            remedy = ("a loop is streamed once, from rest: ease it in and out (`timing:` "
-                      "arclength with an ease, or fastest)")
+            remedy = f"a loop is streamed once, from rest: {LOOP_EASE}"
         elif e.kind == "velocity":
             remedy = "`ends: clamped` or `ends: rest` starts and stops at rest"
         else:

@@ -20,17 +20,12 @@ import numpy as np
 from motionpath.curves.build import PathCurves
 from motionpath.model.limits import DERIVATIVE_ORDER, KINDS, LimitReport, Limits, within
 from motionpath.model.path import Path
+from motionpath.model.timing import LOOP_EASE
 from motionpath.sampling.samples import TimeCurve, sample
 from motionpath.splines import PiecewiseCubic, rational
 
 #: A jump counts as a step above this fraction of the derivative's scale (as continuity counts it).
 STEP_TOLERANCE = 1e-8
-#: The remedy for a loop's steps from rest at its ends (`ends:` keeps a loop periodic instead).
-LOOP_FROM_REST = (
-    "the machine is at rest (a loop is streamed once, from rest to rest): ease it in and out "
-    "with `timing: {mode: arclength, speed: ..., ease: {in: ..., out: ...}}`, or time it with "
-    "`timing: {mode: fastest}`"
-)
 
 
 def segment_extrema(curve: PiecewiseCubic, nu: int) -> tuple[np.ndarray, np.ndarray]:
@@ -173,7 +168,9 @@ def step_cause(
     if at_end:
         side = "starts" if abs(time_s - interval[0]) <= 1e-9 * span else "stops"
         if closed and nu in (1, 2):
-            return f"it {side} {'moving' if nu == 1 else 'accelerating'} where " + LOOP_FROM_REST
+            what = "moving" if nu == 1 else "accelerating"
+            return (f"it {side} {what} where the machine is at rest (a loop is streamed once, "
+                    f"from rest to rest): {LOOP_EASE}")  # fmt: skip
         if nu == 1:
             return (
                 f"it {side} moving where the machine is at rest: `ends: clamped` or "

@@ -46,7 +46,14 @@ from motionpath.model.path import (
     Path,
     nothing_to_time_by,
 )
-from motionpath.model.timing import EASE_SHAPES, KEYFRAMES, TIMING_MODES, Ease, TimeLaw
+from motionpath.model.timing import (
+    EASE_SHAPES,
+    KEYFRAMES,
+    LOOP_EASE,
+    TIMING_MODES,
+    Ease,
+    TimeLaw,
+)
 from motionpath.orientation.wrap import unwrap_keys
 from motionpath.splines import FAMILIES
 from motionpath.splines.nurbs import check_knot_vector
@@ -120,8 +127,7 @@ def _refuse_ends_on_a_loop(root: YMap) -> None:
         if isinstance(m, YMap) and "ends" in m:
             raise PathFileError(
                 "closed path: `ends:` has no meaning on a loop (its curve is periodic through "
-                "the seam); to start and stop at rest, ease it in and out with `timing:` "
-                "(arclength with an ease, or fastest)",
+                f"the seam); to start and stop at rest, {LOOP_EASE}",
                 m.at("ends"),
             )
 

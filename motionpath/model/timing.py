@@ -10,6 +10,12 @@ from dataclasses import dataclass
 
 TIMING_MODES = ("keyframes", "arclength", "fastest")
 EASE_SHAPES = ("trapezoid", "s-curve")
+#: How a loop (a closed path, streamed once from rest to rest) starts and stops at rest: the
+#: remedy every message about its ends gives.
+LOOP_EASE = (
+    "ease it in and out with `timing: {mode: arclength, speed: ..., ease: {in: ..., out: ...}}`,"
+    " or time it with `timing: {mode: fastest}`"
+)
 #: the rate a path is sampled and checked at when neither the caller, the device nor the path
 #: file says one
 DEFAULT_RATE_HZ = 100.0
