@@ -15,6 +15,7 @@ from motionpath.splines.arclength import step_lengths
 from motionpath.timing.arclength_sampling import ArcLengthSampler
 from motionpath.timing.laws import timed_curve
 from tests.helpers import CONFIGS, main_cli
+from tests.test_preflight_agreement import loopback_device
 from tests.test_timing import CRANE
 
 PATH = CRANE.replace("{family}", "catmull-rom")  # the library tests' crane, Catmull-Rom
@@ -209,7 +210,7 @@ def test_time_chunks_of_a_retimed_path_cover_it_once():
     np.testing.assert_allclose(np.diff(t[:-1]), 1e-3, rtol=1e-9)
 
 
-@pytest.mark.slow  # a look-at path's fastest law and its check: about 1 s
+@pytest.mark.slow  # a look-at path's fastest laws, their check and a dry run: about 3 s
 def test_the_fastest_law_keeps_a_look_ats_limits_too(tmp_path):
     """The fastest law is the position channels'; a look-at's pan and tilt (not in its bounds)
     used to exceed theirs under it (pan velocity 114% of its limit on configs/orbit-look-at.yaml
@@ -227,9 +228,20 @@ def test_the_fastest_law_keeps_a_look_ats_limits_too(tmp_path):
     assert "result: within limits" in out
     pan = re.search(r"pan\s+velocity\s+limit 60 deg/s\s+worst \S+ at t=\S+ s\s+ok \((\d+)%\)", out)
     assert pan is not None and 99 <= int(pan.group(1)) <= 100, out  # as fast as the pan allows
-    # with it (the file as it is): refused, as the stream refuses it (a gap of #16, in its note)
+    # with it (the file as it is): the law is jerk-limited on pan too (it was the channels'
+    # bang-bang law, whose step of u'' at the start check and stream refused); pan's
+    # acceleration steps at the camera path's C1 keys, so the law comes to rest at each
     status, out, _ = main_cli("check", "configs/orbit-look-at.yaml", "--fastest")
-    assert status == 1 and "pan jerk" in out.split("result: LIMITS EXCEEDED")[1], out
+    assert status == 0 and "result: within limits" in out, out
+    jerk = re.search(r"pan\s+jerk\s+limit 200 deg/s\^3\s+worst \S+ at t=\S+ s\s+ok \((\d+)%\)", out)
+    assert jerk is not None and 95 <= int(jerk.group(1)) <= 100, out  # the limit that binds
+    assert "the law comes to rest at key 1 (t=" in out and ", key 3 (t=" in out, out
+    assert "look-at's pan or tilt" in out
+    device = tmp_path / "device.yaml"
+    device.write_text(loopback_device(100, {"x": "m", "y": "m", "z": "m", "pan": "deg"}))
+    status, _, err = main_cli("stream", "configs/orbit-look-at.yaml", "--fastest", "--device",
+                              device, "--dry-run")  # fmt: skip
+    assert status == 0, err
 
 
 @pytest.mark.slow  # a world path's joints under IK, fitted and checked: about 3 s

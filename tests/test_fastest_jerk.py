@@ -8,9 +8,12 @@ import pytest
 
 from motionpath.checks.stream_jumps import stream_jumps
 from motionpath.curves.build import build_curves
-from motionpath.io.pathfile import parse_path
+from motionpath.curves.oriented import OrientedCurve
+from motionpath.io.pathfile import load_path, parse_path
+from motionpath.sampling.samples import sample_times
 from motionpath.timing.fastest import fastest_curve
 from motionpath.timing.jerk_line import constant_rates, double_s, folded_limits, line_law
+from tests.helpers import CONFIGS
 
 KINDS = ("velocity", "acceleration", "jerk")
 
@@ -155,3 +158,33 @@ def test_curved_jerk_law_keeps_every_limit_at_1_and_20_khz(seed, rate_hz):
 def test_straight_line_law_has_continuous_acceleration():
     path, curves = line_path(2)
     assert stream_jumps(fastest_curve(curves, 100.0)) == []
+
+
+@pytest.mark.slow  # the orbit's jerk-limited law on the look-at's pan: about 1.5 s
+def test_a_look_ats_jerk_limit_holds_under_the_fastest_law_at_1_and_20_khz():
+    """configs/orbit-look-at.yaml: pan is produced by the look-at and has a jerk limit. The law
+    is jerk-limited on it too (the channels' bang-bang law stepped pan's acceleration from rest):
+    sampled at 1 kHz and 20 kHz, every produced and channel limit holds, pan's jerk binds, and
+    the camera rests at the path's C1 keys (where pan's acceleration would step moving)."""
+    path = load_path(CONFIGS / "orbit-look-at.yaml")
+    curves = build_curves(path)
+    fast = fastest_curve(curves, 100.0)
+    oriented = OrientedCurve(curves, fast)
+    pan = oriented.produced_names.index("pan")
+    for rate_hz in (1000.0, 20000.0):
+        assert max(ratios(path, fast, rate_hz).values()) <= 1.0
+        times = sample_times(fast.interval, rate_hz)
+        for nu, kind in enumerate(KINDS, start=1):
+            values = np.max(np.abs(oriented.evaluate_produced(times, nu)), axis=0)
+            for p, value in zip(oriented.produced, values, strict=True):
+                limit = getattr(p.limits, kind)
+                assert limit is None or value <= limit * (1 + 1e-9), (p.name, kind, value)
+    # the samples' third differences (what a stream's pre-flight checks) at 1 kHz (at 20 kHz
+    # the angles' rounding, ~1e-12 deg, times rate^3 is already tens of deg/s^3)
+    angle = oriented.evaluate_produced(sample_times(fast.interval, 1000.0), 0)[:, pan]
+    assert np.abs(np.diff(angle, 3)).max() * 1000.0**3 <= 200.0 * (1 + 1e-6)
+    jerk = np.abs(oriented.evaluate_produced(sample_times(fast.interval, 20000.0), 3)[:, pan])
+    assert jerk.max() >= 0.95 * 200.0
+    rests = np.ravel(fast.time_at(np.array([3.0, 6.0, 9.0])))
+    speed = np.linalg.norm(fast.evaluate(rests, 1)[:, :3], axis=1)
+    assert np.all(speed <= 1e-6), speed

@@ -120,7 +120,7 @@ def test_a_c1_path_with_jerk_limits_stops_at_its_acceleration_steps():
 def test_a_failed_solve_falls_back_to_the_smoothed_law(monkeypatch):
     """If no SLP law comes out, the smoothed bang-bang law is still within every limit."""
     path, curves = curved_path(0)
-    monkeypatch.setattr(fastest_module, "_jerk_law", lambda curves, rate_hz: None)
+    monkeypatch.setattr(fastest_module, "_jerk_law", lambda curves, rate_hz, produced: None)
     law = fastest_curve(curves, 100.0)
     assert max(ratios(path, law, 1000.0).values()) <= 1.0
 
@@ -135,7 +135,7 @@ def test_check_says_where_and_why_a_jerk_limited_fastest_law_stops(tmp_path):
     status, out, _ = main_cli("check", f)
     assert status == 0, out
     assert "the law comes to rest at key 1 (t=" in out and ", key 2 (t=" in out
-    assert "the path's acceleration steps there (C1 keys) and its jerk is limited" in out
+    assert "the acceleration of a jerk-limited channel (or of a look-at's pan or tilt" in out
     assert "none: velocity and acceleration are continuous in time" in out
 
 

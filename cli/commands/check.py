@@ -215,11 +215,11 @@ MAX_LISTED_JUMPS = 20
 def _rest_lines(timed, path) -> list[str]:
     """Where a fastest law with jerk limits comes to rest at a C1 key (its acceleration would
     step there moving), and why."""
-    if timed.mode != "fastest" or not any(c.limits.jerk is not None for c in path.channels):
+    if timed.mode != "fastest":
         return []
-    from motionpath.timing.jerk_slp import acceleration_step_knots
+    from motionpath.timing.fastest import jerk_rest_knots
 
-    knots = acceleration_step_knots(timed.curves)
+    knots = jerk_rest_knots(timed.curves)
     if knots.size == 0:
         return []
     import numpy as np
@@ -230,9 +230,10 @@ def _rest_lines(timed, path) -> list[str]:
         f"key {int(np.argmin(np.abs(keys - u)))} (t={t:.4f} s)"
         for u, t in zip(knots, times, strict=True)
     )
-    return [f"  the law comes to rest at {where}: the path's acceleration steps there (C1 "
-            "keys) and its jerk is limited; an interpolation that is C2 there (natural) passes "
-            "them moving"]  # fmt: skip
+    return [f"  the law comes to rest at {where}: the acceleration of a jerk-limited channel "
+            "(or of a look-at's pan or tilt, produced from the camera path) would step there "
+            "(C1 keys); an interpolation that is C2 there (natural), or arc-length timing where "
+            "the path is G2, passes them moving"]  # fmt: skip
 
 
 def _with_timing(text: str, timed, jumps, path) -> str:

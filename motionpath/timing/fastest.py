@@ -42,7 +42,9 @@ With jerk limits:
    (`jerk_slp.acceleration_stops`): passing it moving would step its acceleration.
 6. Produced channels (a look-at's pan and tilt, a world path's joints) and rotation groups are
    not in the bounds above (not polynomial in u): the law of 1-5 is slowed as a whole until
-   they keep their limits on its samples (`_fit_produced`), a fit rather than an optimum.
+   they keep their limits on its samples (`_fit_produced`), a fit rather than an optimum. A
+   produced channel with a jerk limit makes the law that of 5 with the produced channels in
+   its LP, repair and fine fit (`_WithProduced`), and their C1 keys stops (`jerk_rest_knots`).
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ from __future__ import annotations
 import numpy as np
 
 from motionpath.curves.build import PathCurves
+from motionpath.curves.oriented import OrientedCurve
 from motionpath.errors import InputError
 from motionpath.model.limits import DERIVATIVE_ORDER, with_suffix
 from motionpath.model.path import nothing_to_time_by
@@ -59,6 +62,7 @@ from motionpath.splines import PiecewiseCubic
 from motionpath.timing.jerk_line import constant_rates, line_law
 from motionpath.timing.jerk_slp import (
     NodeAccelerations,
+    acceleration_step_knots,
     acceleration_stops,
     c2_law,
     jerk_profile,
@@ -309,13 +313,19 @@ def velocity_acceleration_profile(curves: PathCurves, grid: np.ndarray, cap: np.
     return x / max(float(ratio.max()), 1.0), MAX_REPAIRS
 
 
-def _scaled_to_fit(curves: PathCurves, law: PiecewiseCubic, rate_hz: float, fine: bool):
+def _scaled_to_fit(
+    curves: PathCurves, law: PiecewiseCubic, rate_hz: float, fine: bool, produced: bool = False
+):
     """The law slowed (uniformly in time) until it keeps every limit: first on times that scale
-    with it (`fine`), then on its samples at rate_hz; None if that does not converge."""
+    with it (`fine`; the produced channels' limits too where `produced`), then on its samples at
+    rate_hz; None if that does not converge."""
     path, u_interval = curves.path, curves.interval
     if fine:
         curve = RetimedCurve(curves, ParameterLaw(law, u_interval), "fastest")
-        _, factor = _worst_ratio(path, curve, _fine_times(law, rate_hz), rate_hz)
+        times = _fine_times(law, rate_hz)
+        _, factor = _worst_ratio(path, curve, times, rate_hz)
+        if produced:
+            factor = max(factor, _produced_factor(curves, curve, times))
         law = scale_time(law, factor * (1 + FINE_MARGIN))
     _check_samples(curves, law, rate_hz)
     for _ in range(20):
@@ -382,19 +392,21 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
         return RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
     u_interval = curves.interval
     jerked = [c for c in path.channels if c.limits.jerk is not None]
-    rate = constant_rates(curves) if jerked else None
+    # a produced channel's jerk limit (a look-at's pan): the law must be C2 as for a channel's
+    produced = any(p.limits.jerk is not None for p in OrientedCurve(curves).produced)
+    rate = constant_rates(curves) if jerked and not produced else None
     line = line_law(curves, rate) if rate is not None else None
     if line is not None:  # a straight line: the 7-segment profile is optimal
         curve = _scaled_to_fit(curves, line, rate_hz, fine=False)
         if curve is not None:
             return curve
-    grid, _ = _grid(curves, cosine=not jerked)
+    grid, _ = _grid(curves, cosine=not (jerked or produced))
     cap = np.full(grid.size, (1e6 * (u_interval[1] - u_interval[0])) ** 2)
     cap[0] = cap[-1] = 0.0
     cap[_stop_knots(curves, grid)] = 0.0
     x, _ = velocity_acceleration_profile(curves, grid, cap)
     base = _law_from_profile(grid, x, u_interval[0])
-    if not jerked:
+    if not (jerked or produced):
         if exact_bounds(curves):  # within every limit everywhere by construction
             _check_samples(curves, base, rate_hz)
             return RetimedCurve(curves, ParameterLaw(base, u_interval), "fastest")
@@ -402,24 +414,27 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     else:
         # rational (NURBS) channels: their knots' jumps of q_uu are often only of speed along
         # the curve (an orbit), which the C2 law cannot pass without stopping: smoothed law
-        law = _jerk_law(curves, rate_hz) if exact_bounds(curves) else None
+        law = _jerk_law(curves, rate_hz, produced) if exact_bounds(curves) else None
         if law is not None:
-            curve = _scaled_to_fit(curves, law, rate_hz, fine=True)
+            curve = _scaled_to_fit(curves, law, rate_hz, fine=True, produced=produced)
             if curve is not None:
                 return curve
         # the SLP failed (an LP the solver could not take): the smoothed bang-bang law
         # the time each channel's jerk needs to reverse its acceleration q_u u'' where it is
         u_acc = np.abs(np.diff(x)) / (2 * np.diff(grid))
-        q1 = np.abs(curves.evaluate(grid[:-1], 1))
+        view = _WithProduced(curves) if produced else curves
+        q1 = np.abs(view.evaluate(grid[:-1], 1))
         ramp = max(
-            2 * float(np.max(q1[:, path.index_of(c.name)] * u_acc)) / c.limits.jerk for c in jerked
+            2 * float(np.max(q1[:, c] * u_acc)) / ch.limits.jerk
+            for c, ch in enumerate(view.path.channels)
+            if ch.limits.jerk is not None
         )
         ramp = max(ramp, 1e-6 * (base.interval[1] - base.interval[0]))
         candidates = [moving_average(base, ramp * f) for f in SMOOTHING_WIDTHS]
     if len(candidates) > 1:
         candidates.sort(key=lambda law: _estimated_duration(curves, law, rate_hz))
     for law in candidates:
-        curve = _scaled_to_fit(curves, law, rate_hz, fine=True)
+        curve = _scaled_to_fit(curves, law, rate_hz, fine=True, produced=produced)
         if curve is not None:
             return curve
     raise InputError(  # pragma: no cover - the scaling converges in a few steps
@@ -506,6 +521,19 @@ def _acceleration_ratio(nodes: NodeAccelerations, b: np.ndarray) -> float:
     return worst
 
 
+def jerk_rest_knots(curves: PathCurves) -> np.ndarray:
+    """Inner knots (u) where the jerk-limited fastest law comes to rest: where a jerk-limited
+    channel's acceleration, or a jerk-limited produced channel's (a look-at's pan), would step
+    passing them moving (`jerk_slp.acceleration_step_knots`)."""
+    return acceleration_step_knots(_jerk_view(curves))
+
+
+def _jerk_view(curves: PathCurves):
+    """`curves`, seen with their produced channels where one of them has a jerk limit."""
+    produced = OrientedCurve(curves).produced
+    return _WithProduced(curves) if any(p.limits.jerk is not None for p in produced) else curves
+
+
 def _jerk_stop_caps(curves: PathCurves, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(cap (N+1,) on u'^2 for `velocity_acceleration_profile`, the grid indices where it is 0):
     a jerk-limited law stops at both ends, where a velocity jumps and where a jerk-limited
@@ -518,7 +546,7 @@ def _jerk_stop_caps(curves: PathCurves, grid: np.ndarray) -> tuple[np.ndarray, n
     return cap, stops
 
 
-def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
+def _jerk_law(curves: PathCurves, rate_hz: float, produced: bool = False) -> PiecewiseCubic | None:
     """The jerk-limited law of `jerk_slp` on any path, repaired where its continuous jerk
     exceeds a limit: the jerk bounds of the intervals it exceeds on (and their neighbours) are
     tightened by that ratio and the profile solved again, up to JERK_REPAIRS times; the round
@@ -527,24 +555,27 @@ def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
     path = curves.path
     u0, u1 = curves.interval
     grid = slp_grid(curves)
+    view = _WithProduced(curves) if produced else curves
     # the velocity + acceleration profile bounds any jerk-limited one from above
-    cap, stops = _jerk_stop_caps(curves, grid)
+    cap, stops = _jerk_stop_caps(view, grid)
     upper, _ = velocity_acceleration_profile(curves, grid, cap)
     if np.count_nonzero(upper <= 0.0) > stops.size:
         # the coarse grid's conservative interval bounds pinched it to rest between stops:
         # computed on the usual fine grid instead and read off at the nodes (it is linear in u
         # between its own)
         fine, _ = _grid(curves, cosine=False)
-        fine_cap, _ = _jerk_stop_caps(curves, fine)
+        fine_cap, _ = _jerk_stop_caps(view, fine)
         upper = np.interp(grid, fine, velocity_acceleration_profile(curves, fine, fine_cap)[0])
         upper[stops] = 0.0
-    nodes = NodeAccelerations(curves, grid)
-    b, _ = jerk_profile(nodes, upper, _feasible_start(nodes, upper, False))
+    q1 = np.abs(view.evaluate(grid, 1))
+    if produced:
+        upper = np.minimum(upper, _velocity_bounds(view, q1))
+    nodes = NodeAccelerations(view, grid)
+    b, _ = jerk_profile(nodes, upper, _feasible_start(nodes, upper, produced))
     limits = np.array([c.limits.jerk if c.limits.jerk is not None else np.inf
-                       for c in path.channels])  # fmt: skip
+                       for c in view.path.channels])  # fmt: skip
     scale = np.ones(grid.size - 1)
     # where some channel moves with u (q_u != 0), a stop needs u'' = 0 too
-    q1 = np.abs(curves.evaluate(grid, 1))
     moving = _moving(q1)
     best, best_s = None, np.inf
     for _ in range(JERK_REPAIRS + 1):
@@ -556,10 +587,14 @@ def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
             break  # the spline through the profile went backwards somewhere
         curve = RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
         _, factor = _worst_ratio(path, curve, times, rate_hz)
+        jerks = curve.evaluate(times, 3)
+        if produced:
+            factor = max(factor, _produced_factor(curves, curve, times))
+            jerks = np.hstack([jerks, OrientedCurve(curves, curve).evaluate_produced(times, 3)])
         fitted_s = (law.interval[1] - law.interval[0]) * max(factor, 1.0)
         if fitted_s < best_s:
             best, best_s = law, fitted_s
-        jerk = np.max(np.abs(curve.evaluate(times, 3)) / limits, axis=1)
+        jerk = np.max(np.abs(jerks) / limits, axis=1)
         worst = float(jerk.max())
         if worst <= 1.0 + JERK_REPAIR_TOLERANCE:
             break
@@ -573,6 +608,31 @@ def _jerk_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
         b, _ = jerk_profile(nodes, upper, b * worst ** (-2 / 3), scale,
                             max_iterations=REPAIR_ITERATIONS)  # fmt: skip
     return best
+
+
+def _velocity_bounds(view, q1: np.ndarray) -> np.ndarray:
+    """The largest u'^2 (N+1,) at each node keeping every channel of `view` within its velocity
+    limit, from |q_u| (N+1, channels)."""
+    upper = np.full(q1.shape[0], np.inf)
+    for c, ch in enumerate(view.path.channels):
+        if ch.limits.velocity is not None:
+            bound = np.full(q1.shape[0], np.inf)
+            np.divide(ch.limits.velocity**2, q1[:, c] ** 2, out=bound, where=q1[:, c] > 1e-150)
+            upper = np.minimum(upper, bound)
+    return upper
+
+
+def _produced_factor(curves: PathCurves, curve: RetimedCurve, times_s: np.ndarray) -> float:
+    """The time-scale factor that brings every produced channel within its limits at times_s."""
+    oriented = OrientedCurve(curves, curve)
+    factor = 0.0
+    for nu in (1, 2, 3):
+        values = np.max(np.abs(oriented.evaluate_produced(times_s, nu)), axis=0, initial=0.0)
+        for p, value in zip(oriented.produced, np.atleast_1d(values), strict=False):
+            limit = getattr(p.limits, NU_KIND[nu])
+            if limit is not None:
+                factor = max(factor, (value / limit) ** (1.0 / nu))
+    return factor
 
 
 def _estimated_duration(curves: PathCurves, law: PiecewiseCubic, rate_hz: float) -> float:

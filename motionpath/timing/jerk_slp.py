@@ -351,15 +351,16 @@ def acceleration_stops(curves: PathCurves, grid: np.ndarray) -> np.ndarray:
 
 def acceleration_step_knots(curves: PathCurves) -> np.ndarray:
     """Inner knots (u) where a jerk-limited channel's second derivative jumps (a C1 knot): its
-    acceleration would step there while moving, so with a jerk limit the path stops there."""
-    found = []
-    span = curves.interval[1] - curves.interval[0]
-    for c, ch in zip(curves.channels, curves.path.channels, strict=True):
-        if ch.limits.jerk is None or c.segments < 2:
-            continue
-        knots = c.breakpoints[1:-1]
-        left = np.ravel(c(knots - 1e-9 * span, 2))
-        right = np.ravel(c(knots, 2))
-        scale = np.maximum(np.maximum(np.abs(left), np.abs(right)), 1e-300)
-        found.extend(knots[np.abs(right - left) > 1e-6 * scale])
-    return np.unique(np.array(found, dtype=float))
+    acceleration would step there while moving, so with a jerk limit the path stops there.
+    `curves` may be seen with its produced channels (`fastest._WithProduced`): a look-at's pan
+    steps where the camera path's second derivative does."""
+    jerked = [c for c, ch in enumerate(curves.path.channels) if ch.limits.jerk is not None]
+    lo, hi = curves.interval
+    knots = np.unique(np.concatenate([c.breakpoints for c in curves.channels]))
+    knots = knots[(knots > lo) & (knots < hi)]
+    if not jerked or knots.size == 0:
+        return np.zeros(0)
+    left = curves.evaluate(knots - 1e-9 * (hi - lo), 2)[:, jerked]
+    right = curves.evaluate(knots, 2)[:, jerked]
+    scale = np.maximum(np.maximum(np.abs(left), np.abs(right)), 1e-300)
+    return knots[np.any(np.abs(right - left) > 1e-6 * scale, axis=1)]
