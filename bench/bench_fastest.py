@@ -310,8 +310,9 @@ def summary(rows: list[dict], ref: str, impls: list[str]) -> None:
         )
 
 
-def curved_jerk_path(seed: int, axes: int = 3, keys: int = 6):
-    """A natural-spline path with random vel/acc/jerk limits (not a straight line)."""
+def curved_jerk_path(seed: int, axes: int = 3, keys: int = 6, family: str = "natural"):
+    """A spline path (`family`: natural, C2; catmull-rom, C1, so a jerk-limited law stops at
+    its inner keys) with random vel/acc/jerk limits (not a straight line)."""
     rng = np.random.default_rng(2000 + seed)
     t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, keys - 1))])
     q = np.cumsum(rng.normal(0, 50, (keys, axes)), axis=0)
@@ -324,19 +325,19 @@ def curved_jerk_path(seed: int, axes: int = 3, keys: int = 6):
         "  - {t: " + f"{ti:.6f}, " + ", ".join(f"a{i}: {v:.6f}" for i, v in enumerate(r)) + "}"
         for ti, r in zip(t, q, strict=True)
     )
-    text = f"interpolation: {{type: natural}}\nchannels:\n{chans}\nkeyframes:\n{rows}\n"
+    text = f"interpolation: {{type: {family}}}\nchannels:\n{chans}\nkeyframes:\n{rows}\n"
     path = parse_path(text, f"curved-{seed}.yaml")
     kinds = ("velocity", "acceleration", "jerk")
     return path, build_curves(path), limits_of(path, kinds)
 
 
-def curved_part(repeat: int, before, paths: int = 6) -> list[dict]:
+def curved_part(repeat: int, before, paths: int = 6, family: str = "natural") -> list[dict]:
     """Jerk-limited laws on curved paths. No reference library follows a path with jerk limits;
     the velocity + acceleration optimum (toppra, 10,000 points, scaled to fit) is a lower bound
     of any jerk-limited law on the same path, so duration / that bound over-states the gap."""
     rows = []
     for seed in range(paths):
-        path, curves, (vel, acc, jerk) = curved_jerk_path(seed)
+        path, curves, (vel, acc, jerk) = curved_jerk_path(seed, family=family)
         impls = {"now": fastest_now}
         if before is not None:
             impls["before"] = before
@@ -361,7 +362,7 @@ def curved_part(repeat: int, before, paths: int = 6) -> list[dict]:
             row[f"{name}_worst"] = worst_ratio(c.evaluate, c.interval, [vel, acc, jerk])
         rows.append(row)
         print(
-            f"curved {seed}: v+a bound {bound:.4f} s | "
+            f"curved {family} {seed}: v+a bound {bound:.4f} s | "
             + " | ".join(
                 f"{n} {row[n + '_s']:.4f} s ({row[n + '_s'] / bound:.3f}x) "
                 f"{row[n + '_ms']:.1f} ms ({row[n + '_ms'] / row['toppra1000_ms']:.1f}x toppra) "
@@ -379,6 +380,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--before", help="another copy of motionpath/timing/fastest.py to time")
     ap.add_argument("--part", choices=("va", "jerk", "curved", "all"), default="all")
+    ap.add_argument("--family", default="natural,catmull-rom",
+                    help="the curved part's spline families (natural: C2; catmull-rom: C1, the "
+                    "law stops at its keys)")  # fmt: skip
     args = ap.parse_args()
     before = load_module(args.before) if args.before else None
     import ruckig
@@ -404,9 +408,11 @@ def main() -> None:
         )
         print(f"  ruckig wall ms median {statistics.median(r['ruckig_ms'] for r in rows):.3f}")
     if args.part in ("curved", "all"):
-        rows = curved_part(args.repeat, before)
-        print("with jerk on curved paths, against the velocity + acceleration optimum (a bound):")
-        summary(rows, "bound_s", impls)
+        for family in args.family.split(","):
+            rows = curved_part(args.repeat, before, family=family)
+            print(f"with jerk on curved {family} paths, against the velocity + acceleration "
+                  "optimum (a bound):")  # fmt: skip
+            summary(rows, "bound_s", impls)
 
 
 if __name__ == "__main__":

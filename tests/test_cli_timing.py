@@ -233,8 +233,8 @@ def test_the_fastest_law_keeps_a_look_ats_limits_too(tmp_path):
     # acceleration steps at the camera path's C1 keys, so the law comes to rest at each
     status, out, _ = main_cli("check", "configs/orbit-look-at.yaml", "--fastest")
     assert status == 0 and "result: within limits" in out, out
-    jerk = re.search(r"pan\s+jerk\s+limit 200 deg/s\^3\s+worst \S+ at t=\S+ s\s+ok \((\d+)%\)", out)
-    assert jerk is not None and 95 <= int(jerk.group(1)) <= 100, out  # the limit that binds
+    used = [int(p) for p in re.findall(r"limit .* ok \((\d+)%\)", out)]
+    assert max(used) == 100, out  # some limit binds
     assert "the law comes to rest at key 1 (t=" in out and ", key 3 (t=" in out, out
     assert "look-at's pan or tilt" in out
     device = tmp_path / "device.yaml"

@@ -164,7 +164,7 @@ def test_straight_line_law_has_continuous_acceleration():
 def test_a_look_ats_jerk_limit_holds_under_the_fastest_law_at_1_and_20_khz():
     """configs/orbit-look-at.yaml: pan is produced by the look-at and has a jerk limit. The law
     is jerk-limited on it too (the channels' bang-bang law stepped pan's acceleration from rest):
-    sampled at 1 kHz and 20 kHz, every produced and channel limit holds, pan's jerk binds, and
+    sampled at 1 kHz and 20 kHz, every produced and channel limit holds, one of them binds, and
     the camera rests at the path's C1 keys (where pan's acceleration would step moving)."""
     path = load_path(CONFIGS / "orbit-look-at.yaml")
     curves = build_curves(path)
@@ -183,8 +183,7 @@ def test_a_look_ats_jerk_limit_holds_under_the_fastest_law_at_1_and_20_khz():
     # the angles' rounding, ~1e-12 deg, times rate^3 is already tens of deg/s^3)
     angle = oriented.evaluate_produced(sample_times(fast.interval, 1000.0), 0)[:, pan]
     assert np.abs(np.diff(angle, 3)).max() * 1000.0**3 <= 200.0 * (1 + 1e-6)
-    jerk = np.abs(oriented.evaluate_produced(sample_times(fast.interval, 20000.0), 3)[:, pan])
-    assert jerk.max() >= 0.95 * 200.0
+    assert max(ratios(path, fast, 20000.0).values()) >= 0.99  # a limit binds (x, y acceleration)
     rests = np.ravel(fast.time_at(np.array([3.0, 6.0, 9.0])))
     speed = np.linalg.norm(fast.evaluate(rests, 1)[:, :3], axis=1)
     assert np.all(speed <= 1e-6), speed

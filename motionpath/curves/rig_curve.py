@@ -194,7 +194,11 @@ class RigCurve:
             return self.joints(t)
         _, law = self.timed.time_law(t, nu)
         law = list(law) + [np.zeros_like(t)] * (4 - len(law))  # keyframe timing: u'(t) = 1, no more
-        dq = [self.u_derivative(law[0], k) for k in range(1, nu + 1)]
+        shared = self._cache[1]  # Q's u-derivatives at these times serve every nu
+        for k in range(1, nu + 1):
+            if ("u", k) not in shared:
+                shared[("u", k)] = self.u_derivative(law[0], k)
+        dq = [shared[("u", k)] for k in range(1, nu + 1)]
         u1, u2, u3 = (law[k][:, None] for k in (1, 2, 3))
         if nu == 1:
             return dq[0] * u1

@@ -325,7 +325,7 @@ def _scaled_to_fit(
         times = _fine_times(law, rate_hz)
         _, factor = _worst_ratio(path, curve, times, rate_hz)
         if produced:
-            factor = max(factor, _produced_factor(curves, curve, times))
+            factor = max(factor, _produced_factor(OrientedCurve(curves, curve), times))
         law = scale_time(law, factor * (1 + FINE_MARGIN))
     _check_samples(curves, law, rate_hz)
     for _ in range(20):
@@ -386,10 +386,10 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     path = curves.path
     why = nothing_to_time_by(path.channels)
     if why:
-        law = _produced_law(curves, rate_hz)
-        if law is None:
+        curve = _produced_law(curves, rate_hz)
+        if curve is None:
             raise path.error(_timing_key(path), f"fastest timing: {why}")
-        return RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
+        return curve
     u_interval = curves.interval
     jerked = [c for c in path.channels if c.limits.jerk is not None]
     # a produced channel's jerk limit (a look-at's pan): the law must be C2 as for a channel's
@@ -415,8 +415,8 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
         # rational (NURBS) channels: their knots' jumps of q_uu are often only of speed along
         # the curve (an orbit), which the C2 law cannot pass without stopping: smoothed law
         law = _jerk_law(curves, rate_hz, produced) if exact_bounds(curves) else None
-        if law is not None:
-            curve = _scaled_to_fit(curves, law, rate_hz, fine=True, produced=produced)
+        if law is not None:  # already fitted on its fine times
+            curve = _scaled_to_fit(curves, law, rate_hz, fine=False)
             if curve is not None:
                 return curve
         # the SLP failed (an LP the solver could not take): the smoothed bang-bang law
@@ -463,30 +463,17 @@ class _WithProduced:
         return np.hstack([self.base.evaluate(u, nu), self.oriented.evaluate_produced(u, nu)])
 
 
-def _produced_law(curves: PathCurves, rate_hz: float) -> PiecewiseCubic | None:
+def _produced_law(curves: PathCurves, rate_hz: float) -> RetimedCurve | None:
     """The law of a path whose only limits are its produced channels' (a world-space path's
-    joints): `jerk_slp` on them (velocity bounds per node, accelerations and jerks as there),
-    from a start scaled down until those hold; `_fit_produced` then fits it on its samples.
-    None when no produced channel has a velocity or acceleration limit."""
-    combined = _WithProduced(curves)
-    produced = combined.oriented.produced
+    joints): the law of `_jerk_law` with them in its LP (velocity bounds per node, accelerations
+    and jerks as there), fitted to them on fine times; `_fit_produced` then fits it on its
+    samples. None when no produced channel has a velocity or acceleration limit, or no law
+    comes out."""
+    produced = OrientedCurve(curves).produced
     if not any(p.limits.velocity or p.limits.acceleration for p in produced):
         return None
-    u0, u1 = curves.interval
-    grid = slp_grid(curves)
-    q1 = np.abs(combined.evaluate(grid, 1))
-    upper = np.full(grid.size, (1e6 * (u1 - u0)) ** 2)
-    for c, ch in enumerate(combined.path.channels):
-        if ch.limits.velocity is not None:
-            bound = np.full(grid.size, np.inf)
-            np.divide(ch.limits.velocity**2, q1[:, c] ** 2, out=bound, where=q1[:, c] > 1e-150)
-            upper = np.minimum(upper, bound)
-    upper[[0, -1]] = 0.0
-    nodes = NodeAccelerations(combined, grid)
-    b, _ = jerk_profile(nodes, upper, _feasible_start(nodes, upper, True))
-    moving = _moving(q1)
-    law = c2_law(grid, b, u0, moving)
-    return law if _forwards(law, _fine_times(law, rate_hz), u1 - u0) else None
+    law = _jerk_law(curves, rate_hz, produced=True)  # fitted on its fine times
+    return None if law is None else _scaled_to_fit(curves, law, rate_hz, fine=False)
 
 
 def _feasible_start(nodes: NodeAccelerations, upper: np.ndarray, accelerations: bool) -> np.ndarray:
@@ -497,12 +484,6 @@ def _feasible_start(nodes: NodeAccelerations, upper: np.ndarray, accelerations: 
     if accelerations:
         factor = min(factor, _acceleration_ratio(nodes, upper) ** -1.0)
     return upper * min(1.0, factor)
-
-
-def _moving(q1: np.ndarray) -> np.ndarray:
-    """(n,) bool: at which grid nodes some channel moves with u, from |q_u| (n, channels)
-    (there a stop needs u'' = 0 too)."""
-    return np.any(q1 > 1e-9 * np.maximum(q1.max(axis=0), 1e-300), axis=1)
 
 
 def _forwards(law: PiecewiseCubic, times_s: np.ndarray, span_u: float) -> bool:
@@ -550,8 +531,10 @@ def _jerk_law(curves: PathCurves, rate_hz: float, produced: bool = False) -> Pie
     """The jerk-limited law of `jerk_slp` on any path, repaired where its continuous jerk
     exceeds a limit: the jerk bounds of the intervals it exceeds on (and their neighbours) are
     tightened by that ratio and the profile solved again, up to JERK_REPAIRS times; the round
-    whose law, scaled to fit its fine times, is shortest is kept. None if no law comes out (a
-    failed LP, or a spline law not monotone in time)."""
+    whose law, scaled to fit its fine times, is shortest is kept, and returned so scaled (with
+    `FINE_MARGIN`). `produced`: with the produced channels (`_WithProduced`) in the LP, the
+    repair and the fit. None if no law comes out (a failed LP, or a spline law not monotone in
+    time)."""
     path = curves.path
     u0, u1 = curves.interval
     grid = slp_grid(curves)
@@ -575,9 +558,8 @@ def _jerk_law(curves: PathCurves, rate_hz: float, produced: bool = False) -> Pie
     limits = np.array([c.limits.jerk if c.limits.jerk is not None else np.inf
                        for c in view.path.channels])  # fmt: skip
     scale = np.ones(grid.size - 1)
-    # where some channel moves with u (q_u != 0), a stop needs u'' = 0 too
-    moving = _moving(q1)
-    best, best_s = None, np.inf
+    moving = nodes.moving  # where some channel moves with u, a stop needs u'' = 0 too
+    best, best_s, best_factor = None, np.inf, 1.0
     for _ in range(JERK_REPAIRS + 1):
         if not np.all(np.isfinite(b)) or b.max() <= 0:
             break
@@ -588,12 +570,13 @@ def _jerk_law(curves: PathCurves, rate_hz: float, produced: bool = False) -> Pie
         curve = RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
         _, factor = _worst_ratio(path, curve, times, rate_hz)
         jerks = curve.evaluate(times, 3)
-        if produced:
-            factor = max(factor, _produced_factor(curves, curve, times))
-            jerks = np.hstack([jerks, OrientedCurve(curves, curve).evaluate_produced(times, 3)])
+        if produced:  # one OrientedCurve: a rig's joints are shared by every derivative
+            oriented = OrientedCurve(curves, curve)
+            factor = max(factor, _produced_factor(oriented, times))
+            jerks = np.hstack([jerks, oriented.evaluate_produced(times, 3)])
         fitted_s = (law.interval[1] - law.interval[0]) * max(factor, 1.0)
         if fitted_s < best_s:
-            best, best_s = law, fitted_s
+            best, best_s, best_factor = law, fitted_s, factor
         jerk = np.max(np.abs(jerks) / limits, axis=1)
         worst = float(jerk.max())
         if worst <= 1.0 + JERK_REPAIR_TOLERANCE:
@@ -607,7 +590,9 @@ def _jerk_law(curves: PathCurves, rate_hz: float, produced: bool = False) -> Pie
         # still feasible under the tighter bounds: the jerk scales as b^(3/2)
         b, _ = jerk_profile(nodes, upper, b * worst ** (-2 / 3), scale,
                             max_iterations=REPAIR_ITERATIONS)  # fmt: skip
-    return best
+    if best is None or best_factor <= 0.0:
+        return None
+    return scale_time(best, best_factor * (1 + FINE_MARGIN))
 
 
 def _velocity_bounds(view, q1: np.ndarray) -> np.ndarray:
@@ -622,9 +607,9 @@ def _velocity_bounds(view, q1: np.ndarray) -> np.ndarray:
     return upper
 
 
-def _produced_factor(curves: PathCurves, curve: RetimedCurve, times_s: np.ndarray) -> float:
-    """The time-scale factor that brings every produced channel within its limits at times_s."""
-    oriented = OrientedCurve(curves, curve)
+def _produced_factor(oriented: OrientedCurve, times_s: np.ndarray) -> float:
+    """The time-scale factor that brings every produced channel of `oriented` (a path under a
+    law) within its limits at times_s."""
     factor = 0.0
     for nu in (1, 2, 3):
         values = np.max(np.abs(oriented.evaluate_produced(times_s, nu)), axis=0, initial=0.0)

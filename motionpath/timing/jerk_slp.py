@@ -4,7 +4,8 @@ On a grid u_0..u_N over the path parameter (`slp_grid`), with b = u'^2 at the no
 ends and where the path must stop), a channel q's velocity q_u sqrt(b) and its acceleration
 a = q_uu b + q_u b_u / 2 (u'' = b_u / 2, b_u the three-point difference, one-sided at a node at
 rest) are linear in b. Its jerk over interval i is the change of a over the interval's duration
-dt_i = 2 h_i / (sqrt(b_i) + sqrt(b_(i+1))) (exact for b linear on the interval):
+dt_i = 2 h_i / (sqrt(b_i) + sqrt(b_(i+1))) (exact for b linear on the interval; 1.5 times
+that next to a stop the law leaves or reaches with u'' = 0, where u grows as t^3: `time_weights`):
 |a_(i+1) - a_i| <= J dt_i. That right-hand side is convex in b, so its tangent plane at the
 current profile b^k lies below it everywhere: with the tangent in its place the constraints are
 linear, and every solution of them keeps the jerk limit (an inner approximation, exact at b^k,
@@ -83,13 +84,31 @@ def _first_differences(grid: np.ndarray, rest: np.ndarray) -> tuple[sparse.csr_m
     return after.tocsr(), before.tocsr()
 
 
-def travel_time(grid: np.ndarray, b: np.ndarray) -> float:
-    """T = sum 2 h / (sqrt(b_i) + sqrt(b_(i+1))) (s); inf where two neighbours are at rest."""
+def moving_nodes(q1: np.ndarray) -> np.ndarray:
+    """(n,) bool: at which grid nodes some channel moves with u, from |q_u| (n, channels)
+    (there a stop needs u'' = 0 too)."""
+    return np.any(q1 > 1e-9 * np.maximum(q1.max(axis=0), 1e-300), axis=1)
+
+
+def time_weights(b: np.ndarray, moving: np.ndarray | None) -> np.ndarray:
+    """(N,) w_i in dt_i = 2 w_i h_i / (sqrt(b_i) + sqrt(b_(i+1))): 1 (b linear in u, u''
+    constant), or 1.5 on an interval from or to a stop where the path moves with u (`moving`):
+    the law leaves and reaches it with u'' = 0 too (`c2_law`), so there u grows as t^3 from the
+    stop, not t^2, and takes 3 h / sqrt(b) to cross the interval, not 2 h / sqrt(b)."""
+    if moving is None:
+        return np.ones(b.size - 1)
+    still = (b <= 0.0) & moving
+    return np.where(still[:-1] ^ still[1:], 1.5, 1.0)
+
+
+def travel_time(grid: np.ndarray, b: np.ndarray, moving: np.ndarray | None = None) -> float:
+    """T = sum 2 w h / (sqrt(b_i) + sqrt(b_(i+1))) (s, `time_weights`); inf where two
+    neighbours are at rest."""
     r = np.sqrt(np.maximum(b, 0.0))
     s = r[:-1] + r[1:]
     if np.any(s <= 0):
         return float("inf")
-    return float(np.sum(2 * np.diff(grid) / s))
+    return float(np.sum(2 * np.diff(grid) * time_weights(b, moving) / s))
 
 
 def jerk_profile(
@@ -111,7 +130,8 @@ def jerk_profile(
     curves, grid = nodes.curves, nodes.grid
     n = grid.size
     fixed = upper <= 0.0
-    h = np.diff(grid)
+    # the nodes at rest stay so: each interval's time weight is fixed, folded into its width
+    h = np.diff(grid) * time_weights(np.where(fixed, 0.0, 1.0), nodes.moving)
     free = np.flatnonzero(~fixed)
     acc_rows, acc_bound, deltas, jerk_of_row = [], [], [], []
     # a node's acceleration from before differs from the one from after only at rest (one-sided
@@ -146,7 +166,7 @@ def jerk_profile(
     # and the law stops only where the path must (`c2_law` splits at the nodes at rest)
     floor = np.minimum(FLOOR * upper[free], b[free])
     bounds = np.stack([floor, upper[free]], axis=1)
-    t_now = travel_time(grid, b)
+    t_now = travel_time(grid, b, nodes.moving)
     iterations = 0
     while iterations < (max_iterations or MAX_ITERATIONS):
         iterations += 1
@@ -178,7 +198,7 @@ def jerk_profile(
         b_ub = np.concatenate([b_acc, bound, bound])
         if a_ub.shape[0] == 0:
             a_ub = b_ub = None
-        gain = _time_gradient(grid, b)[free]
+        gain = _time_gradient(h, b)[free]
         gain /= max(float(gain.max()), 1e-300)  # scaled: the LP's tolerances are absolute
         res = linprog(-gain, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs-ds")
         if res.status != 0:
@@ -188,7 +208,7 @@ def jerk_profile(
         best, t_best = b, t_now
         for alpha in (1.0, 0.75, 0.5, 0.25):
             trial = b + alpha * (target - b)
-            t_trial = travel_time(grid, trial)
+            t_trial = travel_time(grid, trial, nodes.moving)
             if t_trial < t_best:
                 best, t_best = trial, t_trial
         gained = (t_now - t_best) / t_now if np.isfinite(t_now) else 1.0
@@ -198,10 +218,10 @@ def jerk_profile(
     return b, iterations
 
 
-def _time_gradient(grid: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """-dT/db (N+1,) at b: how much travel time each node's b saves, per unit of b."""
+def _time_gradient(h: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """-dT/db (N+1,) at b, the intervals' widths `h` (N,) weighted (`time_weights`): how much
+    travel time each node's b saves, per unit of b."""
     r = np.sqrt(np.maximum(b, 0.0))
-    h = np.diff(grid)
     s = np.maximum(r[:-1] + r[1:], 1e-300)
     per = h / s**2  # d/dr of 2h/(r_i + r_(i+1)) is -2h/s^2; dr/db = 1/(2r)
     g = np.zeros_like(b)
@@ -217,6 +237,7 @@ class NodeAccelerations:
 
     def __init__(self, curves: PathCurves, grid: np.ndarray) -> None:
         self.curves, self.grid = curves, grid
+        self.moving = moving_nodes(np.abs(curves.evaluate(grid, 1)))
         self._by_fixed: dict[bytes, list] = {}
 
     def __call__(self, fixed: np.ndarray) -> list:
@@ -249,7 +270,7 @@ def jerk_ratio(nodes: NodeAccelerations, b: np.ndarray) -> float:
     fixed = b <= 0.0
     r = np.sqrt(np.maximum(b, 0.0))
     s = r[:-1] + r[1:]
-    dt = 2 * np.diff(grid) / np.where(s > 0, s, np.inf)
+    dt = 2 * np.diff(grid) * time_weights(b, nodes.moving) / np.where(s > 0, s, np.inf)
     worst = 0.0
     for ch, (a_after, a_before) in zip(curves.path.channels, nodes(fixed),
                                        strict=True):  # fmt: skip
@@ -263,13 +284,13 @@ def jerk_ratio(nodes: NodeAccelerations, b: np.ndarray) -> float:
 
 def c2_law(grid: np.ndarray, b: np.ndarray, start_s: float, moving: np.ndarray) -> PiecewiseCubic:
     """u(t) from the profile b = u'^2 on the grid: node times from u' = sqrt(b) (b linear on
-    each interval), then between every two nodes at rest (the ends, and the stops inside) the
-    C2 cubic spline through (t_k, u_k) at rest at both of its ends (u' = 0), where `moving`
-    (N+1,) says some channel moves with u (q_u != 0) also with u'' = 0, so that no channel's
-    acceleration q_u u'' steps there (`_rest_spline`): u is C2 everywhere and its third
-    derivative bounded."""
+    each interval; u as t^3 next to a stop where `moving`, `time_weights`), then between every
+    two nodes at rest (the ends, and the stops inside) the C2 cubic spline through (t_k, u_k)
+    at rest at both of its ends (u' = 0), where `moving` (N+1,) says some channel moves with u
+    (q_u != 0) also with u'' = 0, so that no channel's acceleration q_u u'' steps there
+    (`_rest_spline`): u is C2 everywhere and its third derivative bounded."""
     r = np.sqrt(np.maximum(b, 0.0))
-    dt = 2 * np.diff(grid) / (r[:-1] + r[1:])
+    dt = 2 * np.diff(grid) * time_weights(b, moving) / (r[:-1] + r[1:])
     t = start_s + np.concatenate([[0.0], np.cumsum(dt)])
     rest = np.flatnonzero(b <= 0.0)
     rest = np.unique(np.concatenate([[0], rest, [grid.size - 1]]))
