@@ -139,6 +139,24 @@ def test_fastest_without_jerk_limits_switches_acceleration_and_says_so():
     assert any(j.cause == "law" and "jerk limits" in j.remedy for j in jumps)
 
 
+def test_a_channel_that_keeps_its_value_has_no_stream_jumps_from_rounding():
+    """An orbit in a level plane keeps its height at 1950 mm: its derivatives are rounding
+    (1e-13 mm/s), which `check` listed under the bang-bang fastest law as "z acceleration steps
+    127 times ... the largest +1.8e-14 mm/s^2" (configs/jib-move.yaml timed fastest). Only the
+    moving channels' steps are real."""
+    path = parse_path(textwrap.dedent("""\
+        channels:
+          x: {unit: mm, limits: {velocity: 300, acceleration: 500}}
+          y: {unit: mm, limits: {velocity: 300, acceleration: 500}}
+          z: {unit: mm}
+        groups: {position: [x, y, z]}
+        orbit: {group: position, centre: [0, 0, 1950], radius: 1732.0508076, normal: [0, 0, 1],
+                start_deg: 45, sweep_deg: 90, t: [0, 10]}
+        """), "level-orbit.yaml")  # fmt: skip
+    jumps = stream_jumps(fastest_curve(build_curves(path), RATE))
+    assert {j.channel for j in jumps} == {"x", "y"}, [(j.channel, j.size) for j in jumps]
+
+
 def test_fastest_stops_at_a_kink():
     path, curves = path_of(family="kochanek-bartels", continuity=0.8)
     fast = fastest_curve(curves, RATE)

@@ -53,7 +53,10 @@ def stream_jumps(curve: RetimedCurve, relative: float = 1e-6) -> list[StreamJump
     group = getattr(curve.law, "group", None)
     members = set(path.groups.get(group, ())) if group else set()
     found = []
-    span = np.ptp(curve.curves.evaluate(np.linspace(*curve.curves.interval, 257), 0), axis=0)
+    # rounding of a derivative scales with the channel's values, not only with its travel: a
+    # channel that keeps 1000 mm (a jib's camera height) has derivatives of 1e-13 from rounding
+    values = curve.curves.evaluate(np.linspace(*curve.curves.interval, 257), 0)
+    span = np.ptp(values, axis=0) + np.max(np.abs(values), axis=0)
     floor = [1e-9 * (span + 1e-300) / (hi - lo) ** nu for nu in (1, 2)]
     for times, cause in _candidates(curve):
         times = times[(times > lo + 2 * eps) & (times < hi - 2 * eps)]
