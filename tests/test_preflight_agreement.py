@@ -8,6 +8,7 @@ clock against the in-memory loopback device.
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
@@ -155,9 +156,10 @@ def loopback_device(rate_hz: int, units: dict[str, str]) -> str:
 BARE_DEVICE = loopback_device(100, {"pan": "deg", "tilt": "deg"})
 
 
-def check_alone_vs_dry_run(path: str) -> tuple[int, int]:
-    """`check PATH --rate 100` and the dry run to BARE_DEVICE: both statuses, after asserting
-    that one refuses exactly when the other does (as input, exit 2, or on a limit, exit 1)."""
+def check_alone_vs_dry_run(path: str) -> tuple[int, int, str]:
+    """`check PATH --rate 100` and the dry run to BARE_DEVICE: both statuses and check's
+    report, after asserting that one refuses exactly when the other does (as input, exit 2, or
+    on a limit, exit 1)."""
     with tempfile.TemporaryDirectory() as tmp:
         path_file, device_file = Path(tmp, "path.yaml"), Path(tmp, "device.yaml")
         path_file.write_text(path)
@@ -169,7 +171,7 @@ def check_alone_vs_dry_run(path: str) -> tuple[int, int]:
         f"check exited {c_status}, the dry run {s_status}\n--- check:\n{c_out}\n"
         f"--- dry run:\n{s_err}\n--- path:\n{path}"
     )
-    return c_status, s_status
+    return c_status, s_status, c_out
 
 
 @settings(max_examples=40, deadline=None)
@@ -206,11 +208,105 @@ def test_check_alone_and_the_dry_run_agree_under_a_time_law_too(path: str) -> No
     near-cusp of a loose Kochanek-Bartels loop, 963 at the samples), which the stream refused
     by the samples' finite differences (2,277 against 1,563). Now check looks at those too.
     Some are refused as input by both (fastest with nothing limited that moves)."""
-    status, _ = check_alone_vs_dry_run(path)
+    status, _, _ = check_alone_vs_dry_run(path)
     event(("fastest" if "fastest" in path else "arclength") + (" input refused" * (status == 2)))
 
 
+@st.composite
+def look_at_path_text(draw) -> str:
+    """A camera path (x, y, z in m, random keys round a subject) whose pan and tilt are
+    produced by a look-at, with random limits on both (pan's jerk among them), keyed or
+    fastest timing."""
+    count = draw(st.integers(3, 5))
+    kind = draw(st.sampled_from(("natural", "catmull-rom")))
+    lines = ["name: camera", f"interpolation: {{type: {kind}}}", "channels:"]
+    for ch in ("x", "y"):
+        lim = draw(limits_text(-20.0, 20.0, 0.02))
+        lines.append(f"  {ch}: {{unit: m" + (f", limits: {lim}" if lim else "") + "}")
+    lines.append("  z: {unit: m}")
+    for ch in ("pan", "tilt"):
+        lim = draw(limits_text(-170.0, 170.0, 1.0))
+        lines.append(f"  {ch}: {{unit: deg" + (f", limits: {lim}" if lim else "") + "}")
+    lines += ["groups: {position: [x, y, z]}",
+              "look_at: {camera: [x, y, z], point: [0, 0, 1.5], pan: pan, tilt: tilt}"]  # fmt: skip
+    if draw(st.booleans()):
+        lines.append("timing: {mode: fastest}")
+    lines.append("keyframes:")
+    for k in range(count):
+        angle = 1.2 * k + draw(st.floats(-0.4, 0.4))
+        radius = draw(st.floats(2.0, 5.0))
+        x, y = radius * math.cos(angle), radius * math.sin(angle)
+        z = draw(st.floats(1.0, 2.5))
+        lines.append(f"  - {{t: {num(1.5 * k)}, x: {num(x)}, y: {num(y)}, z: {num(z)}}}")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.slow  # 25 look-at paths, fastest among them, checked and dry-run: about 20 s
+@settings(max_examples=25, deadline=None)
+@given(path=look_at_path_text())
+def test_check_alone_and_the_dry_run_agree_on_a_look_ats_produced_channels(path: str) -> None:
+    """Pan and tilt produced by a look-at, with limits of their own: `check` refuses exactly
+    when the stream's pre-flight does. And the fastest law keeps every limit a time law can
+    keep (all but positions): its bang-bang start stepped pan's acceleration from rest where
+    pan had a jerk limit, and stepped the velocity where only tilt had an acceleration limit."""
+    status, _, out = check_alone_vs_dry_run(path)
+    fastest = "fastest" in path
+    event(("fastest" if fastest else "keyframes") + f" status {status}")
+    if fastest and status == 1:
+        failures = check_failures(out)
+        assert all(" position " in f for f in failures), "\n".join(failures) + "\n" + path
+
+
 # ----------------------------------------------------------------------------- examples
+
+
+def camera_path(limits: dict[str, str], keys: list[tuple[float, ...]], law: str = "") -> str:
+    """A natural camera path round a subject, pan and tilt produced by its look-at; `limits`:
+    channel -> flow mapping; keys (x, y, z) 1.5 s apart."""
+    lines = ["name: camera", "interpolation: {type: natural}", "channels:"]
+    for ch, unit in (("x", "m"), ("y", "m"), ("z", "m"), ("pan", "deg"), ("tilt", "deg")):
+        lines.append(f"  {ch}: {{unit: {unit}" + (f", limits: {limits[ch]}" if ch in limits else "")
+                     + "}")  # fmt: skip
+    lines += ["groups: {position: [x, y, z]}",
+              "look_at: {camera: [x, y, z], point: [0, 0, 1.5], pan: pan, tilt: tilt}"]  # fmt: skip
+    lines += [law] if law else []
+    lines.append("keyframes:")
+    lines += [f"  - {{t: {1.5 * k}, x: {x}, y: {y}, z: {z}}}" for k, (x, y, z) in enumerate(keys)]
+    return "\n".join(lines) + "\n"
+
+
+def test_a_look_ats_start_from_rest_is_refused_by_check_alone_as_by_the_stream() -> None:
+    """Keyframe timing, clamped ends: the camera starts from rest with a step of acceleration,
+    so tilt's jerk from rest is unbounded. The dry run refused it (tilt jerk 365 deg/s^3 on the
+    samples sent) and `check` passed it: it looked at tilt on the samples, not from rest.
+    Found by the look-at property above."""
+    keys = [(2.0, 0.0, 1.0), (0.725, 1.864, 1.0), (-1.475, 1.351, 1.0)]
+    status, _, out = check_alone_vs_dry_run(camera_path({"tilt": "{jerk: 50}"}, keys))
+    assert status == 1
+    assert check_failures(out)[0].startswith("tilt jerk ") and "from rest" in out
+
+
+@pytest.mark.parametrize(
+    ("limits", "keys"),
+    [
+        # only tilt has an acceleration limit: the channels' law stepped the camera's velocity
+        # at the start (tilt's acceleration 78 deg/s^2 against 10 on the samples sent)
+        ({"x": "{velocity: 0.1}", "y": "{velocity: 1.137}", "pan": "{velocity: 5}",
+          "tilt": "{velocity: 299, acceleration: 10}"},
+         [(4.56, 0.0, 1.198), (2.553, 3.914, 2.035), (-3.093, 2.834, 2.364),
+          (-2.025, -0.118, 1.885)]),
+        # tilt's velocity limit: a secant between two samples went 3e-5 over it
+        ({"y": "{velocity: 0.2, acceleration: 2.826}", "tilt": "{velocity: 7.777}"},
+         [(4.933, 0.0, 2.21), (1.54, 1.586, 1.0), (-1.475, 1.351, 2.0), (-1.519, -1.301, 2.0),
+          (0.175, -1.992, 1.0)]),
+    ],
+)  # fmt: skip
+def test_the_fastest_law_keeps_a_look_ats_limits_on_the_samples_sent(limits, keys) -> None:
+    """Both came from the look-at property above, refused by `check` and the dry run alike:
+    the fastest law now keeps them, so both pass it."""
+    path = camera_path(limits, keys, "timing: {mode: fastest}")
+    status, _, out = check_alone_vs_dry_run(path)
+    assert status == 0, out
 
 
 def test_the_issue_repro_a_jerk_limit_refused_by_both_in_the_same_words(tmp_path) -> None:

@@ -16,6 +16,7 @@ from motionpath.errors import LimitExceededError
 from motionpath.model.device import DeviceConfig
 from motionpath.model.limits import KINDS, LimitReport, Limits
 from motionpath.model.path import Path
+from motionpath.sampling.differences import HELD_SAMPLES, sent_differences
 
 #: finite differences of samples that are themselves exact: only rounding is forgiven
 _REL_TOL = 1e-9
@@ -123,26 +124,8 @@ def trajectory_reports(
             bad = np.flatnonzero((x[:, c] < lo - tol) | (x[:, c] > hi + tol))
             if bad.size:
                 report(lim, "position", x[bad[0], c], int(bad[0]), f"sample {bad[0]}")
-    pad = 2  # held samples on each side: enough for the third difference to see a start
-    dt_nominal = float(np.median(np.diff(t))) if t.size > 1 else 1.0
-    tt, xx, index = t, x, np.arange(t.size)
-    if from_rest:
-        tt = np.concatenate([tt[0] - dt_nominal * np.arange(pad, 0, -1), tt])
-        xx = np.vstack([np.repeat(xx[:1], pad, axis=0), xx])
-        index = np.concatenate([np.zeros(pad, dtype=int), index])
-    if to_rest:
-        tt = np.concatenate([tt, tt[-1] + dt_nominal * np.arange(1, pad + 1)])
-        xx = np.vstack([xx, np.repeat(xx[-1:], pad, axis=0)])
-        index = np.concatenate([index, np.full(pad, t.size - 1)])
-    derivs = []  # (values (M-k, C), times-index map) for k = 1, 2, 3
-    d, times = xx, tt
-    for _ in range(3):
-        if d.shape[0] < 2:
-            break
-        dt = np.diff(times)
-        d = np.diff(d, axis=0) / dt[:, None]
-        times = 0.5 * (times[1:] + times[:-1])
-        derivs.append(d)
+    pad = HELD_SAMPLES
+    derivs, index = sent_differences(t, x, from_rest, to_rest)
     for c, lim in enumerate(limits):
         for order, kind in enumerate(("velocity", "acceleration", "jerk"), start=1):
             bound = lim.limits.by_kind()[kind]

@@ -176,6 +176,9 @@ def preflight(
         reports += _sent_sample_reports(time_s, positions, list(axis_limits), reports)
     elif isinstance(timed, RetimedCurve):
         reports += _retimed_sample_reports(stream_path, stream_curve, rate, reports)
+    elif extra:  # keyframe timing: the channels' ends are exact (`end_steps`), produced ones not
+        names = {c.name for c in extra}
+        reports += _retimed_sample_reports(stream_path, stream_curve, rate, reports, names)
     jumps = tuple(stream_jumps(timed)) if isinstance(timed, RetimedCurve) else None
     return Preflight(
         path, curves, law, rate, timed, oriented, stream_path, stream_curve, tuple(reports),
@@ -236,12 +239,19 @@ SENT_SAMPLES_CHECKED = 2_000_000
 
 
 def _retimed_sample_reports(
-    stream_path: Path, stream_curve: TimeCurve, rate_hz: float, found: list[LimitReport]
+    stream_path: Path,
+    stream_curve: TimeCurve,
+    rate_hz: float,
+    found: list[LimitReport],
+    names: set[str] | None = None,
 ) -> list[LimitReport]:
     """Without a device, what any stream of a retimed path at rate_hz would send, against the
     path's own limits: so that `check` refuses exactly what a device without limits of its
-    own would (a time law's peak between two samples shows in their finite differences)."""
-    limited = [c for c in stream_path.channels if not c.limits.empty]
+    own would (a time law's peak between two samples shows in their finite differences; a
+    look-at's pan starts from rest like the channels, whose step there the curves' check lists
+    under `ends`). `names`: only these channels (default: all)."""
+    limited = [c for c in stream_path.channels
+               if not c.limits.empty and (names is None or c.name in names)]  # fmt: skip
     if not limited or sample_count(stream_curve.interval, rate_hz) > SENT_SAMPLES_CHECKED:
         return []
     samples = sample(stream_curve, stream_path.channel_names, rate_hz)

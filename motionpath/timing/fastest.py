@@ -57,6 +57,7 @@ from motionpath.errors import InputError
 from motionpath.model.limits import DERIVATIVE_ORDER, with_suffix
 from motionpath.model.path import nothing_to_time_by
 from motionpath.model.timing import MAX_SAMPLES
+from motionpath.sampling.differences import sent_differences
 from motionpath.sampling.samples import sample_times
 from motionpath.splines import PiecewiseCubic
 from motionpath.timing.jerk_line import constant_rates, line_law
@@ -360,8 +361,13 @@ def _fit_produced(curves: PathCurves, curve: RetimedCurve, rate_hz: float) -> Re
         oriented = OrientedCurve(curves, curve)
         factor = 1.0
         times = sample_times(curve.interval, rate_hz)
+        # the samples' finite differences too, from rest: what a stream sends (a secant's
+        # velocity between two samples can exceed the velocity at both)
+        sent, _ = sent_differences(times, oriented.evaluate_produced(times, 0))
         for nu in (1, 2, 3):
             values = np.max(np.abs(oriented.evaluate_produced(times, nu)), axis=0, initial=0.0)
+            if len(sent) >= nu:
+                values = np.maximum(values, np.max(np.abs(sent[nu - 1]), axis=0, initial=0.0))
             for p, value in zip(oriented.produced, np.atleast_1d(values), strict=False):
                 limit = getattr(p.limits, NU_KIND[nu])
                 if limit is not None and value > limit:
@@ -392,8 +398,7 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
         return curve
     u_interval = curves.interval
     jerked = [c for c in path.channels if c.limits.jerk is not None]
-    # a produced channel's jerk limit (a look-at's pan): the law must be C2 as for a channel's
-    produced = any(p.limits.jerk is not None for p in OrientedCurve(curves).produced)
+    produced = _produced_in_law(curves)
     rate = constant_rates(curves) if jerked and not produced else None
     line = line_law(curves, rate) if rate is not None else None
     if line is not None:  # a straight line: the 7-segment profile is optimal
@@ -425,9 +430,12 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
         view = _WithProduced(curves) if produced else curves
         q1 = np.abs(view.evaluate(grid[:-1], 1))
         ramp = max(
-            2 * float(np.max(q1[:, c] * u_acc)) / ch.limits.jerk
-            for c, ch in enumerate(view.path.channels)
-            if ch.limits.jerk is not None
+            (
+                2 * float(np.max(q1[:, c] * u_acc)) / ch.limits.jerk
+                for c, ch in enumerate(view.path.channels)
+                if ch.limits.jerk is not None
+            ),
+            default=0.0,
         )
         ramp = max(ramp, 1e-6 * (base.interval[1] - base.interval[0]))
         candidates = [moving_average(base, ramp * f) for f in SMOOTHING_WIDTHS]
@@ -507,6 +515,20 @@ def jerk_rest_knots(curves: PathCurves) -> np.ndarray:
     channel's acceleration, or a jerk-limited produced channel's (a look-at's pan), would step
     passing them moving (`jerk_slp.acceleration_step_knots`)."""
     return acceleration_step_knots(_jerk_view(curves))
+
+
+def _produced_in_law(curves: PathCurves) -> bool:
+    """Whether the produced channels must be in the law's own construction (`_jerk_law` with
+    `_WithProduced`), not only fitted afterwards: one has a jerk limit (the law must be C2 on
+    it: the channels' bang-bang law steps u'' from rest), or one has an acceleration limit
+    while no channel that moves has one (the channels' law would step its velocity, and so the
+    produced channel's, at the start: a velocity step no slowing removes)."""
+    produced = OrientedCurve(curves).produced
+    if any(p.limits.jerk is not None for p in produced):
+        return True
+    if not any(p.limits.acceleration is not None for p in produced):
+        return False
+    return not any(c.limits.acceleration is not None and c.moves for c in curves.path.channels)
 
 
 def _jerk_view(curves: PathCurves):
