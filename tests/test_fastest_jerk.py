@@ -187,3 +187,34 @@ def test_a_look_ats_jerk_limit_holds_under_the_fastest_law_at_1_and_20_khz():
     rests = np.ravel(fast.time_at(np.array([3.0, 6.0, 9.0])))
     speed = np.linalg.norm(fast.evaluate(rests, 1)[:, :3], axis=1)
     assert np.all(speed <= 1e-6), speed
+
+
+@pytest.mark.slow  # the rotation head's law and its samples at 20 kHz: about 1 s
+def test_a_rotation_groups_angular_acceleration_limit_is_in_the_fastest_law():
+    """configs/head-rotation.yaml: no channel limits its acceleration, the head its angular
+    acceleration. The channels' bang-bang law stepped the velocity at the start, so the head's
+    angular acceleration there was a spike, and the law was slowed as a whole until the samples
+    at 100 Hz stopped seeing it: 33.87 s, the head at a few % of its angular velocity. Now the
+    head is in the law (its angular velocity's components in u, in the sequential LP): every
+    limit holds at 1 kHz and 20 kHz samples, the head starts from rest without a step, and a
+    limit binds."""
+    path = load_path(CONFIGS / "head-rotation.yaml")
+    curves = build_curves(path)
+    fast = fastest_curve(curves, 100.0)
+    assert fast.interval[1] - fast.interval[0] < 5.0
+    oriented = OrientedCurve(curves, fast)
+    limits = path.rotations[0].limits
+    worst = []
+    for rate_hz in (1000.0, 20000.0):
+        assert max(ratios(path, fast, rate_hz).values()) <= 1.0
+        _, omega, alpha = oriented.rotation_values(sample_times(fast.interval, rate_hz), 1)[0]
+        w, a = np.linalg.norm(omega, axis=1), np.linalg.norm(alpha, axis=1)
+        assert w.max() <= limits.angular_velocity * (1 + 1e-9)
+        assert a.max() <= limits.angular_acceleration * (1 + 1e-9)
+        worst += [w.max() / limits.angular_velocity, a.max() / limits.angular_acceleration]
+    worst.append(max(ratios(path, fast, 20000.0).values()))
+    assert max(worst) >= 0.99
+    # from rest: the angular velocity grows from 0 within the acceleration limit (no step)
+    _, omega, _ = oriented.rotation_values(sample_times(fast.interval, 1000.0)[:3], 1)[0]
+    step = np.linalg.norm(omega[1], axis=0) * 1000.0
+    assert step <= limits.angular_acceleration

@@ -399,19 +399,20 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     u_interval = curves.interval
     jerked = [c for c in path.channels if c.limits.jerk is not None]
     produced = _produced_in_law(curves)
+    smooth = bool(jerked) or produced
     rate = constant_rates(curves) if jerked and not produced else None
     line = line_law(curves, rate) if rate is not None else None
     if line is not None:  # a straight line: the 7-segment profile is optimal
         curve = _scaled_to_fit(curves, line, rate_hz, fine=False)
         if curve is not None:
             return curve
-    grid, _ = _grid(curves, cosine=not (jerked or produced))
+    grid, _ = _grid(curves, cosine=not smooth)
     cap = np.full(grid.size, (1e6 * (u_interval[1] - u_interval[0])) ** 2)
     cap[0] = cap[-1] = 0.0
     cap[_stop_knots(curves, grid)] = 0.0
     x, _ = velocity_acceleration_profile(curves, grid, cap)
     base = _law_from_profile(grid, x, u_interval[0])
-    if not (jerked or produced):
+    if not smooth:
         if exact_bounds(curves):  # within every limit everywhere by construction
             _check_samples(curves, base, rate_hz)
             return RetimedCurve(curves, ParameterLaw(base, u_interval), "fastest")
@@ -453,22 +454,49 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
 class _WithProduced:
     """`curves` seen with their produced channels (a world path's joints, a look-at's pan and
     tilt) as channels of their own, derivatives in the curve parameter u: what `jerk_slp`
-    needs of a path (its channels' limits, `evaluate`, the knots)."""
+    needs of a path (its channels' limits, `evaluate`, the knots). A rotation group with an
+    angular velocity or acceleration limit adds three channels, its angular velocity's
+    components in u (omega_u, and alpha_u = d omega_u / du as their second derivative: the
+    angular acceleration is alpha_u u'^2 + omega_u u'', as a channel's), each limited to
+    1/sqrt(3) of the group's limit so that the magnitude keeps it (conservative by up to
+    sqrt(3) where the vector lies along one axis)."""
 
     def __init__(self, curves: PathCurves) -> None:
         from types import SimpleNamespace
 
-        from motionpath.curves.oriented import OrientedCurve
+        from motionpath.model.limits import Limits
 
         self.base = curves
         self.oriented = OrientedCurve(curves)  # keyframe timing: t is u
         self.channels = curves.channels
         self.interval = curves.interval
-        self.path = SimpleNamespace(channels=(*curves.path.channels, *self.oriented.produced))
+        self.rotations = [r for r in curves.rotations
+                          if r.group.limits.angular_velocity is not None
+                          or r.group.limits.angular_acceleration is not None]  # fmt: skip
+        spin = []
+        for r in self.rotations:
+            lim = r.group.limits
+            part = Limits(
+                velocity=None if lim.angular_velocity is None else lim.angular_velocity / 3**0.5,
+                acceleration=(None if lim.angular_acceleration is None
+                              else lim.angular_acceleration / 3**0.5),
+            )  # fmt: skip
+            spin += [SimpleNamespace(name=f"{r.name}.w{a}", limits=part) for a in "xyz"]
+        self.spin = tuple(spin)
+        self.path = SimpleNamespace(
+            channels=(*curves.path.channels, *self.oriented.produced, *self.spin)
+        )
 
     def evaluate(self, u: np.ndarray, nu: int = 0) -> np.ndarray:
         u = np.atleast_1d(np.asarray(u, dtype=float))
-        return np.hstack([self.base.evaluate(u, nu), self.oriented.evaluate_produced(u, nu)])
+        parts = [self.base.evaluate(u, nu), self.oriented.evaluate_produced(u, nu)]
+        for r in self.rotations:
+            if nu in (1, 2):
+                rate = r.rates(u)[nu - 1]
+                parts.append(np.degrees(rate) if r.group.degrees else rate)
+            else:  # no angle of their own: the LP asks only for nu = 1, 2
+                parts.append(np.zeros((u.size, 3)))
+        return np.hstack(parts)
 
 
 def _produced_law(curves: PathCurves, rate_hz: float) -> RetimedCurve | None:
@@ -518,15 +546,25 @@ def jerk_rest_knots(curves: PathCurves) -> np.ndarray:
 
 
 def _produced_in_law(curves: PathCurves) -> bool:
-    """Whether the produced channels must be in the law's own construction (`_jerk_law` with
-    `_WithProduced`), not only fitted afterwards: one has a jerk limit (the law must be C2 on
-    it: the channels' bang-bang law steps u'' from rest), or one has an acceleration limit
-    while no channel that moves has one (the channels' law would step its velocity, and so the
-    produced channel's, at the start: a velocity step no slowing removes)."""
+    """Whether the produced channels (and rotation groups) must be in the law's own
+    construction (`_jerk_law` with `_WithProduced`), not only fitted afterwards: one has a jerk
+    limit (the law must be C2 on it: the channels' bang-bang law steps u'' from rest), or one
+    has an acceleration limit while no channel that moves has one (the channels' law would
+    step its velocity, and so the produced channel's, at the start: a velocity step no
+    slowing removes), or a rotation group's angular acceleration is so limited."""
     produced = OrientedCurve(curves).produced
     if any(p.limits.jerk is not None for p in produced):
         return True
     if not any(p.limits.acceleration is not None for p in produced):
+        return _rotation_needs_continuity(curves)
+    return not any(c.limits.acceleration is not None and c.moves for c in curves.path.channels)
+
+
+def _rotation_needs_continuity(curves: PathCurves) -> bool:
+    """Whether a rotation group's angular acceleration (or jerk) is limited while no channel
+    that moves limits its acceleration: the channels' law would step the velocity at the start,
+    the rotation's with it (`_fit_produced` only fits what slowing can fix)."""
+    if not any(r.group.limits.angular_acceleration is not None for r in curves.rotations):
         return False
     return not any(c.limits.acceleration is not None and c.moves for c in curves.path.channels)
 
@@ -595,7 +633,8 @@ def _jerk_law(curves: PathCurves, rate_hz: float, produced: bool = False) -> Pie
         if produced:  # one OrientedCurve: a rig's joints are shared by every derivative
             oriented = OrientedCurve(curves, curve)
             factor = max(factor, _produced_factor(oriented, times))
-            jerks = np.hstack([jerks, oriented.evaluate_produced(times, 3)])
+            spin = np.zeros((times.size, len(view.spin)))  # rotations: no jerk limit
+            jerks = np.hstack([jerks, oriented.evaluate_produced(times, 3), spin])
         fitted_s = (law.interval[1] - law.interval[0]) * max(factor, 1.0)
         if fitted_s < best_s:
             best, best_s, best_factor = law, fitted_s, factor
