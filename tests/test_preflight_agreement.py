@@ -9,6 +9,7 @@ clock against the in-memory loopback device.
 from __future__ import annotations
 
 import math
+import re
 import tempfile
 from pathlib import Path
 
@@ -286,6 +287,7 @@ def test_a_look_ats_start_from_rest_is_refused_by_check_alone_as_by_the_stream()
     assert check_failures(out)[0].startswith("tilt jerk ") and "from rest" in out
 
 
+@pytest.mark.slow  # three fastest laws, checked and dry-run: about 3 s
 @pytest.mark.parametrize(
     ("limits", "keys"),
     [
@@ -299,6 +301,12 @@ def test_a_look_ats_start_from_rest_is_refused_by_check_alone_as_by_the_stream()
         ({"y": "{velocity: 0.2, acceleration: 2.826}", "tilt": "{velocity: 7.777}"},
          [(4.933, 0.0, 2.21), (1.54, 1.586, 1.0), (-1.475, 1.351, 2.0), (-1.519, -1.301, 2.0),
           (0.175, -1.992, 1.0)]),
+        # pan's acceleration limit binds though x has one: the channels' law, slowed in 0.1 %
+        # steps, had not converged after 20 (pan 10.0138 against 10) and took 1,443 s; the law
+        # with pan in it takes 105 s
+        ({"x": "{acceleration: 31.051}", "y": "{velocity: 0.1}", "pan": "{acceleration: 10}"},
+         [(1.976, 0.306, 1.0), (1.77, 2.371, 1.0), (-1.328, 1.8, 1.0), (-1.794, -0.885, 1.0),
+          (0.355, -4.043, 1.0)]),
     ],
 )  # fmt: skip
 def test_the_fastest_law_keeps_a_look_ats_limits_on_the_samples_sent(limits, keys) -> None:
@@ -307,6 +315,8 @@ def test_the_fastest_law_keeps_a_look_ats_limits_on_the_samples_sent(limits, key
     path = camera_path(limits, keys, "timing: {mode: fastest}")
     status, _, out = check_alone_vs_dry_run(path)
     assert status == 0, out
+    duration = float(re.search(r"time law: fastest, 0 to (\S+) s", out).group(1))
+    assert duration < 150.0, out
 
 
 def test_the_issue_repro_a_jerk_limit_refused_by_both_in_the_same_words(tmp_path) -> None:

@@ -342,8 +342,31 @@ def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     """The fastest retimed path within every channel's velocity, acceleration and jerk limits,
     verified on its samples at `rate_hz` (see the module docstring); then slowed as a whole
     where a produced channel (a look-at's pan and tilt, a world path's joints) or a rotation
-    group's angular velocity or acceleration would exceed its limit (`_fit_produced`)."""
-    return _fit_produced(curves, _fastest_channels(curves, rate_hz), rate_hz)
+    group's angular velocity or acceleration would exceed its limit (`_fit_produced`).
+
+    Where a produced channel or a rotation group limits the acceleration but need not be in
+    the law (`_produced_in_law`), both laws are made, the channels' fitted to it and the one
+    with it in the LP, and the shorter kept: the first is the optimum where the channels'
+    limits bind, the second where the produced one's does (a camera whose pan's acceleration
+    limit binds: 105 s against 1,443 s on the path of `tests/test_fastest_jerk.py`)."""
+    must = _produced_in_law(curves)
+    first = _fit_produced(curves, _fastest_channels(curves, rate_hz, must), rate_hz)
+    if must or not _produced_may_join(curves):
+        return first
+    other = _fit_produced(curves, _fastest_channels(curves, rate_hz, True), rate_hz)
+    return other if _duration(other) < _duration(first) else first
+
+
+def _duration(curve: RetimedCurve) -> float:
+    return curve.interval[1] - curve.interval[0]
+
+
+def _produced_may_join(curves: PathCurves) -> bool:
+    """Whether a produced channel or a rotation group limits an acceleration (or a jerk)."""
+    produced = OrientedCurve(curves).produced
+    if any(p.limits.jerk is not None or p.limits.acceleration is not None for p in produced):
+        return True
+    return any(r.group.limits.angular_acceleration is not None for r in curves.rotations)
 
 
 def _fit_produced(curves: PathCurves, curve: RetimedCurve, rate_hz: float) -> RetimedCurve:
@@ -357,6 +380,7 @@ def _fit_produced(curves: PathCurves, curve: RetimedCurve, rate_hz: float) -> Re
     if OrientedCurve(curves, curve).empty:
         return curve
     law = curve.law.u_of_t
+    boost = 1.0
     for _ in range(20):
         oriented = OrientedCurve(curves, curve)
         factor = 1.0
@@ -381,14 +405,21 @@ def _fit_produced(curves: PathCurves, curve: RetimedCurve, rate_hz: float) -> Re
             factor = max(factor, own)
         if factor <= 1.0:
             return curve
-        law = scale_time(law, factor * (1 + 1e-9))
+        # a step from rest seen by the samples' differences shrinks more slowly than the
+        # law's derivatives (the samples stay where they are): each round that is not enough
+        # overshoots by more, so that it converges in a few rounds, not in tens of 0.1 % steps
+        law = scale_time(law, factor**boost * (1 + 1e-9))
+        boost = min(2 * boost, 16.0)
         curve = RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
-    return curve  # pragma: no cover - one scaling nearly always suffices
+    raise InputError(  # pragma: no cover - it converges in a few rounds
+        "the fastest time law did not converge within the produced channels' limits"
+    )
 
 
-def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
-    """`fastest_curve` of the channels alone (of the produced ones where only they have
-    limits: `_produced_law`)."""
+def _fastest_channels(curves: PathCurves, rate_hz: float, produced: bool) -> RetimedCurve:
+    """`fastest_curve` of the channels alone, with the produced channels and rotation groups in
+    the law where `produced` (of the produced ones where only they have limits:
+    `_produced_law`)."""
     path = curves.path
     why = nothing_to_time_by(path.channels)
     if why:
@@ -398,7 +429,6 @@ def _fastest_channels(curves: PathCurves, rate_hz: float) -> RetimedCurve:
         return curve
     u_interval = curves.interval
     jerked = [c for c in path.channels if c.limits.jerk is not None]
-    produced = _produced_in_law(curves)
     smooth = bool(jerked) or produced
     rate = constant_rates(curves) if jerked and not produced else None
     line = line_law(curves, rate) if rate is not None else None
