@@ -354,9 +354,10 @@ def render_text(file, path, rate, knots, groups, limits, ok, oriented=None, rot_
         )
     if oriented is not None and not oriented.empty:
         out.append(
-            "  (look-at channels and rotations: worst case on the samples at the check rate; "
-            "a step of angular velocity at a key is refused where an angular acceleration "
-            "limit is set)"
+            "  (look-at channels and rotations: worst case on the samples at the check rate, "
+            "look-at channels also by the samples' differences from rest, as a stream sends "
+            "them; a step of angular velocity at a key is refused where an angular "
+            "acceleration limit is set)"
         )
     out.append("")
     out.append("result: within limits" if ok else "result: LIMITS EXCEEDED")
