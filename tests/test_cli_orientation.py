@@ -78,7 +78,10 @@ def test_slerp_rotation_is_c0_and_limit_exceeded_exit_1(tmp_path):
     ]
     jump = max(k["jumps"]["angular_velocity"] for k in doc["rotations"])
     assert bad[1]["value"] is None and bad[1]["step_kind"] == "angular_velocity"
-    assert bad[1]["step"] == pytest.approx(jump, rel=1e-9)  # keyframe timing: u' = 1
+    # the worst step: a key's jump (keyframe timing: u' = 1) or, larger here, the one from
+    # rest into the slerp's last segment at its end, where the stream stops
+    assert bad[1]["step"] > jump and bad[1]["time_s"] == pytest.approx(6.0)
+    assert bad[1]["note"].startswith("from rest at its end")
     text = run("check", f).stdout
     assert "head angular velocity step +" in text
     assert "angular acceleration there is unbounded" in text
@@ -153,3 +156,38 @@ def test_retimed_rotation_rates_chain_rule(tmp_path):
         key[max(i - 3, 0) : i + 4] = True
     ok = ~key[1:-1]
     assert np.allclose(alpha[1:-1][ok], a_fd[ok], atol=5e-3 * np.abs(alpha).max())
+
+
+SLERP_FROM_REST = """\
+name: slerp-head
+channels:
+  slide: {unit: mm, limits: {velocity: 200}}
+rotations:
+  head:
+    form: pan-tilt-roll
+    degrees: true
+    interpolation: %s
+    limits: {angular_velocity: 90, angular_acceleration: 180}
+keyframes:
+  - {t: 0, slide: 0, head: [0, 0, 0]}
+  - {t: 4, slide: 300, head: [80, 0, 0]}
+"""
+
+
+@pytest.mark.slow  # two checks of a rotation path: about 1 s
+def test_a_rotation_that_starts_moving_is_a_step_from_rest_where_its_acceleration_is_limited(
+    tmp_path,
+):
+    """A slerp turns at 20 deg/s from its first key, so a stream, which starts at rest, steps
+    the head's angular velocity there: unbounded angular acceleration, whatever the rate. Like
+    a channel's step from rest, it is refused where an angular acceleration limit is set (it
+    passed: the samples' angular acceleration is 0). Clamped squad ends start at rest."""
+    f = tmp_path / "slerp.yaml"
+    f.write_text(SLERP_FROM_REST % "{type: slerp}")
+    status, out, _ = main_cli("check", f)
+    assert status == 1, out
+    assert ("head angular velocity step +20 deg/s at t=0.0000 s (key 0): its angular "
+            "acceleration there is unbounded") in out and "from rest at its start" in out
+    f.write_text(SLERP_FROM_REST % "{type: squad, ends: clamped}")
+    status, out, _ = main_cli("check", f)
+    assert status == 0, out

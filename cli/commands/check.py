@@ -356,8 +356,8 @@ def render_text(file, path, rate, knots, groups, limits, ok, oriented=None, rot_
         out.append(
             "  (look-at channels and rotations: worst case on the samples at the check rate, "
             "look-at channels also by the samples' differences from rest, as a stream sends "
-            "them; a step of angular velocity at a key is refused where an angular "
-            "acceleration limit is set)"
+            "them; a step of angular velocity, at a key or from rest at an end, is refused "
+            "where an angular acceleration limit is set)"
         )
     out.append("")
     out.append("result: within limits" if ok else "result: LIMITS EXCEEDED")

@@ -152,19 +152,40 @@ class OrientedCurve:
                 mag = np.linalg.norm(rv[j][1 if kind == "angular_velocity" else 2], axis=1)
                 k = int(np.argmax(mag))
                 _keep(best, (r.name, kind, "max"), float(mag[k]), float(t[k]), "max")
+                if kind == "angular_acceleration":  # the scale of a step from rest
+                    w = np.linalg.norm(rv[j][1], axis=1).max(initial=0.0)
+                    _keep(best, (r.name, "omega", "max"), float(w), 0.0, "max")
         reports = []
-        for _, r, kind in wanted:
+        for j, r, kind in wanted:
             limit = getattr(r.group.limits, kind)
             value, time_s = best[(r.name, kind, "max")]
-            step, key = 0.0, None
+            step, key, note = 0.0, None, ""
             if kind == "angular_acceleration":
                 jt, jump, key = self._worst_velocity_step(r)
+                peak = best[(r.name, "omega", "max")][0]
+                et, end_jump, end_key = self._end_velocity_step(j, peak)
+                if end_jump > jump:  # the machine is at rest before the start, after the end
+                    jt, jump, key = et, end_jump, end_key
+                    note = (f"from rest at its {'start' if end_key == 0 else 'end'}: clamped "
+                            "ends, or a time law with an ease, bring it to rest there")  # fmt: skip
                 if jump > 0:  # a step of angular velocity: unbounded, whatever the rate
                     step, value, time_s = jump, np.inf, jt
             ok = not step and within(kind, limit, value)
             reports.append(LimitReport(r.name, kind, limit, value, time_s, ok, r.group.unit,
-                                       step=step, key=key if step else None))  # fmt: skip
+                                       step=step, key=key if step else None,
+                                       note=note if step else ""))  # fmt: skip
         return reports
+
+    def _end_velocity_step(self, j: int, peak: float) -> tuple[float, float, int]:
+        """(time, |omega|, key) at the end of the stream where rotation j moves most (a stream
+        starts and ends at rest: a step from rest there), |omega| 0 where it is at rest at both
+        (below RELATIVE_TOLERANCE of its `peak` on the samples)."""
+        t = np.array(self.interval, dtype=float)
+        w = np.linalg.norm(self.rotation_values(t, 1)[j][1], axis=1)
+        i = int(np.argmax(w))
+        key = 0 if i == 0 else len(self.curves.path.keyframe_time_s) - 1
+        jump = float(w[i]) if w[i] > RELATIVE_TOLERANCE * max(peak, 1e-300) else 0.0
+        return float(t[i]), jump, key
 
     def _worst_velocity_step(self, r: RotationCurve) -> tuple[float, float, int | None]:
         """(time, |omega jump|, key) in the group's unit/s at the worst key where the angular
