@@ -33,11 +33,7 @@ from motionpath.checks.continuity import (
     analyze_groups,
     end_steps,
 )
-from motionpath.checks.device_limits import (
-    AxisLimits,
-    combined_limits,
-    trajectory_reports,
-)
+from motionpath.checks.device_limits import AxisLimits, combined_limits, trajectory_reports
 from motionpath.checks.device_limits import axis_limits as path_axis_limits
 from motionpath.checks.limits import check_limits
 from motionpath.checks.stream_jumps import StreamJump, stream_jumps
@@ -175,10 +171,10 @@ def preflight(
         time_s, positions = samples.time_s, samples.position[:, idx]
         reports += _sent_sample_reports(time_s, positions, list(axis_limits), reports)
     elif isinstance(timed, RetimedCurve):
-        reports += _retimed_sample_reports(stream_path, stream_curve, rate, reports)
+        reports += _sample_reports_from_rest(stream_path, stream_curve, rate, reports)
     elif extra:  # keyframe timing: the channels' ends are exact (`end_steps`), produced ones not
         names = {c.name for c in extra}
-        reports += _retimed_sample_reports(stream_path, stream_curve, rate, reports, names)
+        reports += _sample_reports_from_rest(stream_path, stream_curve, rate, reports, names)
     jumps = tuple(stream_jumps(timed)) if isinstance(timed, RetimedCurve) else None
     return Preflight(
         path, curves, law, rate, timed, oriented, stream_path, stream_curve, tuple(reports),
@@ -238,14 +234,14 @@ def _sourced(reports: list[LimitReport], axis_limits: tuple[AxisLimits, ...]) ->
 SENT_SAMPLES_CHECKED = 2_000_000
 
 
-def _retimed_sample_reports(
+def _sample_reports_from_rest(
     stream_path: Path,
     stream_curve: TimeCurve,
     rate_hz: float,
     found: list[LimitReport],
     names: set[str] | None = None,
 ) -> list[LimitReport]:
-    """Without a device, what any stream of a retimed path at rate_hz would send, against the
+    """Without a device, what any stream of the path at rate_hz would send, against the
     path's own limits: so that `check` refuses exactly what a device without limits of its
     own would (a time law's peak between two samples shows in their finite differences; a
     look-at's pan starts from rest like the channels, whose step there the curves' check lists

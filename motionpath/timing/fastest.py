@@ -43,8 +43,10 @@ With jerk limits:
 6. Produced channels (a look-at's pan and tilt, a world path's joints) and rotation groups are
    not in the bounds above (not polynomial in u): the law of 1-5 is slowed as a whole until
    they keep their limits on its samples (`_fit_produced`), a fit rather than an optimum. A
-   produced channel with a jerk limit makes the law that of 5 with the produced channels in
-   its LP, repair and fine fit (`_WithProduced`), and their C1 keys stops (`jerk_rest_knots`).
+   produced channel with a jerk limit, or a produced or rotation acceleration limit where no
+   moving channel limits its own, makes the law that of 5 with them in its LP, repair and fine
+   fit (`_WithProduced`; a produced jerk limit's C1 keys are stops, `jerk_rest_knots`); any
+   other produced or rotation acceleration limit gets both laws, the shorter kept.
 """
 
 from __future__ import annotations
@@ -349,9 +351,9 @@ def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     with it in the LP, and the shorter kept: the first is the optimum where the channels'
     limits bind, the second where the produced one's does (a camera whose pan's acceleration
     limit binds: 105 s against 1,443 s on the path of `tests/test_fastest_jerk.py`)."""
-    must = _produced_in_law(curves)
+    must, may = _produced_in_law(curves)
     first = _fit_produced(curves, _fastest_channels(curves, rate_hz, must), rate_hz)
-    if must or not _produced_may_join(curves):
+    if must or not may:
         return first
     other = _fit_produced(curves, _fastest_channels(curves, rate_hz, True), rate_hz)
     return other if _duration(other) < _duration(first) else first
@@ -359,14 +361,6 @@ def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
 
 def _duration(curve: RetimedCurve) -> float:
     return curve.interval[1] - curve.interval[0]
-
-
-def _produced_may_join(curves: PathCurves) -> bool:
-    """Whether a produced channel or a rotation group limits an acceleration (or a jerk)."""
-    produced = OrientedCurve(curves).produced
-    if any(p.limits.jerk is not None or p.limits.acceleration is not None for p in produced):
-        return True
-    return any(r.group.limits.angular_acceleration is not None for r in curves.rotations)
 
 
 def _fit_produced(curves: PathCurves, curve: RetimedCurve, rate_hz: float) -> RetimedCurve:
@@ -383,19 +377,8 @@ def _fit_produced(curves: PathCurves, curve: RetimedCurve, rate_hz: float) -> Re
     boost = 1.0
     for _ in range(20):
         oriented = OrientedCurve(curves, curve)
-        factor = 1.0
         times = sample_times(curve.interval, rate_hz)
-        # the samples' finite differences too, from rest: what a stream sends (a secant's
-        # velocity between two samples can exceed the velocity at both)
-        sent, _ = sent_differences(times, oriented.evaluate_produced(times, 0))
-        for nu in (1, 2, 3):
-            values = np.max(np.abs(oriented.evaluate_produced(times, nu)), axis=0, initial=0.0)
-            if len(sent) >= nu:
-                values = np.maximum(values, np.max(np.abs(sent[nu - 1]), axis=0, initial=0.0))
-            for p, value in zip(oriented.produced, np.atleast_1d(values), strict=False):
-                limit = getattr(p.limits, NU_KIND[nu])
-                if limit is not None and value > limit:
-                    factor = max(factor, (value / limit) ** (1.0 / nu))
+        factor = max(1.0, _produced_factor(oriented, times, sent=True))
         for r in oriented.rotation_limit_reports(rate_hz):
             if not r.step and r.value > r.limit:  # a step no slowing removes: the check says
                 nu = 1 if r.kind == "angular_velocity" else 2
@@ -575,34 +558,32 @@ def jerk_rest_knots(curves: PathCurves) -> np.ndarray:
     return acceleration_step_knots(_jerk_view(curves))
 
 
-def _produced_in_law(curves: PathCurves) -> bool:
-    """Whether the produced channels (and rotation groups) must be in the law's own
-    construction (`_jerk_law` with `_WithProduced`), not only fitted afterwards: one has a jerk
-    limit (the law must be C2 on it: the channels' bang-bang law steps u'' from rest), or one
-    has an acceleration limit while no channel that moves has one (the channels' law would
-    step its velocity, and so the produced channel's, at the start: a velocity step no
-    slowing removes), or a rotation group's angular acceleration is so limited."""
+def _produced_limits(curves: PathCurves) -> tuple[bool, bool, bool]:
+    """(a produced channel has a jerk limit, a produced channel or a rotation group limits an
+    acceleration, a channel that moves limits its own acceleration)."""
     produced = OrientedCurve(curves).produced
-    if any(p.limits.jerk is not None for p in produced):
-        return True
-    if not any(p.limits.acceleration is not None for p in produced):
-        return _rotation_needs_continuity(curves)
-    return not any(c.limits.acceleration is not None and c.moves for c in curves.path.channels)
+    jerk = any(p.limits.jerk is not None for p in produced)
+    accelerated = any(p.limits.acceleration is not None for p in produced) or any(
+        r.group.limits.angular_acceleration is not None for r in curves.rotations
+    )
+    own = any(c.limits.acceleration is not None and c.moves for c in curves.path.channels)
+    return jerk, accelerated, own
 
 
-def _rotation_needs_continuity(curves: PathCurves) -> bool:
-    """Whether a rotation group's angular acceleration (or jerk) is limited while no channel
-    that moves limits its acceleration: the channels' law would step the velocity at the start,
-    the rotation's with it (`_fit_produced` only fits what slowing can fix)."""
-    if not any(r.group.limits.angular_acceleration is not None for r in curves.rotations):
-        return False
-    return not any(c.limits.acceleration is not None and c.moves for c in curves.path.channels)
+def _produced_in_law(curves: PathCurves) -> tuple[bool, bool]:
+    """(must, may): whether the produced channels (and rotation groups) must be in the law's
+    own construction (`_jerk_law` with `_WithProduced`), not only fitted afterwards, and
+    whether they may be. Must: one has a jerk limit (the law must be C2 on it: the channels'
+    bang-bang law steps u'' from rest), or one limits an acceleration while no channel that
+    moves does (the channels' law would step its velocity, and so theirs, at the start: a
+    velocity step no slowing removes). May: one limits an acceleration or a jerk."""
+    jerk, accelerated, own = _produced_limits(curves)
+    return jerk or (accelerated and not own), jerk or accelerated
 
 
 def _jerk_view(curves: PathCurves):
     """`curves`, seen with their produced channels where one of them has a jerk limit."""
-    produced = OrientedCurve(curves).produced
-    return _WithProduced(curves) if any(p.limits.jerk is not None for p in produced) else curves
+    return _WithProduced(curves) if _produced_limits(curves)[0] else curves
 
 
 def _jerk_stop_caps(curves: PathCurves, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -698,12 +679,17 @@ def _velocity_bounds(view, q1: np.ndarray) -> np.ndarray:
     return upper
 
 
-def _produced_factor(oriented: OrientedCurve, times_s: np.ndarray) -> float:
+def _produced_factor(oriented: OrientedCurve, times_s: np.ndarray, sent: bool = False) -> float:
     """The time-scale factor that brings every produced channel of `oriented` (a path under a
-    law) within its limits at times_s."""
+    law) within its limits at times_s, and `sent`: by their finite differences from rest too,
+    what a stream sends (a secant's velocity between two samples can exceed the velocity at
+    both)."""
+    diffs = sent_differences(times_s, oriented.evaluate_produced(times_s, 0))[0] if sent else []
     factor = 0.0
     for nu in (1, 2, 3):
         values = np.max(np.abs(oriented.evaluate_produced(times_s, nu)), axis=0, initial=0.0)
+        if len(diffs) >= nu:
+            values = np.maximum(values, np.max(np.abs(diffs[nu - 1]), axis=0, initial=0.0))
         for p, value in zip(oriented.produced, np.atleast_1d(values), strict=False):
             limit = getattr(p.limits, NU_KIND[nu])
             if limit is not None:
