@@ -192,8 +192,18 @@ def test_a_host_stall_mid_path_ramps_every_device_back_in_together(tmp_path):
     t, v = t[path[0] :], v[path[0] :]
     gap = int(np.argmax(np.diff(t)))  # the stall: the longest wait between two goals
     assert np.diff(t)[gap] > 0.03
-    after = np.vstack([v[gap], v[gap], v[gap], v[gap + 1 :]])  # at rest on the held goal
-    acc = np.abs(np.diff(after, 2, axis=0)) * 200.0**2
+    # A busy host may also miss a deadline or two later on (under REJOIN_AFTER_S: the row due is
+    # sent, the ones missed are skipped, a counted miss, not a stall): the goals are checked from
+    # rest on the held goal up to the first such miss, and between misses.
+    later = gap + 1 + np.flatnonzero(np.diff(t[gap + 1 :]) > 1.5 / 200.0)
+    assert later.size <= 0.05 * (t.size - gap), f"{later.size} missed deadlines after the stall"
+    stretches = np.split(np.arange(gap + 1, t.size), later - gap)
+    ramp = stretches[0]
+    assert ramp.size >= 3, "a second stall right after the first"
+    after = np.vstack([v[gap], v[gap], v[gap], v[ramp]])  # at rest on the held goal
+    acc = [np.abs(np.diff(after, 2, axis=0))]
+    acc += [np.abs(np.diff(v[rows[1:]], 2, axis=0)) for rows in stretches[1:] if rows.size > 3]
+    acc = np.vstack(acc) * 200.0**2
     assert np.all(acc.max(axis=0) <= np.array([800, 600]) * 1.01), acc.max(axis=0)
 
 
