@@ -2,7 +2,7 @@
 
 Run:  python bench/bench_fastest.py [--repeat 5] [--before /tmp/fastest_before.py]
 
-Needs the `bench` extra (toppra, ruckig). Three parts, each in one process, repeats interleaved
+Needs the `bench` extra (toppra, ruckig). Four parts, each in one process, repeats interleaved
 (every implementation once per round), times are medians:
 
 1. **Velocity + acceleration** on random natural-spline (C2) paths (3 and 6 axes, 10 and 100 keys,
@@ -23,6 +23,13 @@ Needs the `bench` extra (toppra, ruckig). Three parts, each in one process, repe
    library follows a path under jerk limits, so the duration is compared with the velocity +
    acceleration optimum of part 1's kind, a lower bound of any jerk-limited law; the wall time
    with toppra's on a 1000-point grid (velocity + acceleration only, the issue's yardstick).
+
+4. **Keyed ends** (`ends: keyed`, u' = 1 at both ends): velocity + acceleration on random
+   natural-ends paths (3 and 6 axes, 10 and 100 keys; the seeds whose keyed end velocities are
+   within the limits) against toppra with sd_start = sd_end = 1 on 1000 and 10,000 points
+   (unscaled: scaling would change its end velocity, so its small overshoot stays and its
+   duration is a slight under-estimate); jerk-limited 6-axis straight lines keyed at half their
+   folded speed limit against ruckig from and to that speed.
 
 `--before FILE` also times another copy of `motionpath/timing/fastest.py` (e.g. the code before
 a change) in the same rounds.
@@ -57,8 +64,9 @@ def load_module(file: str):
     return module
 
 
-def random_path(axes: int, keys: int, seed: int):
-    """A Catmull-Rom path (axes channels, keys keys) with random per-axis vel/acc limits."""
+def random_path(axes: int, keys: int, seed: int, head: str = "interpolation: {type: natural}"):
+    """A natural-spline path (axes channels, keys keys) with random per-axis vel/acc limits;
+    `head` the file's lines before `channels:`."""
     rng = np.random.default_rng(seed)
     t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, keys - 1))])
     q = np.cumsum(rng.normal(0, 60, (keys, axes)), axis=0)
@@ -71,7 +79,7 @@ def random_path(axes: int, keys: int, seed: int):
         "  - {t: " + f"{ti:.6f}, " + ", ".join(f"a{i}: {v:.6f}" for i, v in enumerate(row)) + "}"
         for ti, row in zip(t, q, strict=True)
     )
-    text = f"interpolation: {{type: natural}}\nchannels:\n{chans}\nkeyframes:\n{rows}\n"
+    text = f"{head}\nchannels:\n{chans}\nkeyframes:\n{rows}\n"
     path = parse_path(text, f"bench-{axes}x{keys}-{seed}.yaml")
     return path, build_curves(path), *limits_of(path, ("velocity", "acceleration"))
 
@@ -375,11 +383,116 @@ def curved_part(repeat: int, before, paths: int = 6, family: str = "natural") ->
     return rows
 
 
+KEYED_HEAD = "interpolation: {type: natural, ends: natural}\ntiming: {mode: fastest, ends: keyed}"
+
+
+def keyed_part(repeat: int) -> tuple[list[dict], list[dict]]:
+    """Keyed ends (u' = 1 at both ends): velocity + acceleration on natural-ends paths against
+    toppra with sd_start = sd_end = 1 (its s is our u), and jerk-limited straight lines keyed
+    at half their folded speed limit against ruckig with those target velocities."""
+    from motionpath.errors import InputError
+    from motionpath.timing.laws import timed_curve
+
+    va = []
+    for axes in (3, 6):
+        for keys in (10, 100):
+            for seed in range(4):
+                path, curves, vel, acc = random_path(axes, keys, seed, KEYED_HEAD)
+                try:
+                    timed_curve(path, curves, RATE_HZ)
+                except InputError:  # a keyed end over a limit: refused, not a case
+                    continue
+                times = {"now": [], "toppra1000": []}
+                for _ in range(repeat):
+                    dt, ours = timed(timed_curve, path, curves, RATE_HZ)
+                    times["now"].append(dt)
+                    dt, tp = timed(toppra_keyed, curves, vel, acc, 1000)
+                    times["toppra1000"].append(dt)
+                dense = toppra_keyed(curves, vel, acc, 10_000)
+                row = {
+                    "case": f"{axes} axes, {keys} keys, seed {seed}",
+                    "toppra10000_s": dense.duration,
+                    "toppra10000_worst": worst_ratio(dense, (0, dense.duration), [vel, acc]),
+                }
+                for name, c, dur in (("now", ours, ours.interval[1] - ours.interval[0]),
+                                     ("toppra1000", tp, tp.duration)):  # fmt: skip
+                    row[f"{name}_s"] = dur
+                    row[f"{name}_ms"] = 1e3 * statistics.median(times[name])
+                    fn, span = (c.evaluate, c.interval) if name == "now" else (c, (0, dur))
+                    row[f"{name}_worst"] = worst_ratio(fn, span, [vel, acc])
+                va.append(row)
+                print(
+                    f"keyed {row['case']}: toppra10000 {dense.duration:.4f} s (worst "
+                    f"{row['toppra10000_worst']:.4f}) | "
+                    + " | ".join(
+                        f"{n} {row[n + '_s']:.4f} s ({row[n + '_s'] / dense.duration:.4f}x) "
+                        f"{row[n + '_ms']:.1f} ms worst {row[n + '_worst']:.4f}"
+                        for n in ("now", "toppra1000")
+                    ),
+                    flush=True,
+                )
+    lines = []
+    for seed in range(20):
+        _, _, (q0, q1, vel, acc, jerk) = straight_move(seed)
+        d = np.abs(q1 - q0)
+        v_s, a_s, j_s = (float(np.min(lim / d)) for lim in (vel, acc, jerk))
+        seconds = 2.0 / v_s  # keyed at half the folded speed limit
+        chans = "".join(
+            f"  a{i}: {{limits: {{velocity: {vel[i]!r}, acceleration: {acc[i]!r}, "
+            f"jerk: {jerk[i]!r}}}}}\n" for i in range(q0.size)
+        )  # fmt: skip
+        keys = "".join(
+            f"  - {{t: {t!r}, " + ", ".join(f"a{i}: {x!r}" for i, x in enumerate(q)) + "}\n"
+            for t, q in ((0.0, q0.tolist()), (seconds, q1.tolist()))
+        )
+        text = ("interpolation: {type: linear}\ntiming: {mode: fastest, ends: keyed}\n"
+                f"channels:\n{chans}keyframes:\n{keys}")  # fmt: skip
+        path = parse_path(text, f"keyed-line-{seed}.yaml")
+        curves = build_curves(path)
+        times = {"now": [], "ruckig": []}
+        for _ in range(repeat):
+            dt, ours = timed(timed_curve, path, curves, RATE_HZ)
+            times["now"].append(dt)
+            dt, ref = timed(ruckig_keyed, v_s, a_s, j_s, 1 / seconds)
+            times["ruckig"].append(dt)
+        row = {
+            "seed": seed,
+            "ruckig_s": ref,
+            "now_s": ours.interval[1] - ours.interval[0],
+            "now_ms": 1e3 * statistics.median(times["now"]),
+            "ruckig_ms": 1e3 * statistics.median(times["ruckig"]),
+            "now_worst": worst_ratio(ours.evaluate, ours.interval, [vel, acc, jerk]),
+        }
+        lines.append(row)
+        print(f"keyed line {seed}: ruckig {ref:.5f} s | now {row['now_s']:.5f} s "
+              f"({row['now_s'] / ref:.6f}x) {row['now_ms']:.2f} ms worst {row['now_worst']:.5f}",
+              flush=True)  # fmt: skip
+    return va, lines
+
+
+def toppra_keyed(curves, vel, acc, grid_points: int):
+    """toppra's trajectory from and to sd = du/dt = 1 (the keyed velocity)."""
+    return run_toppra(curves, vel, acc, grid_points).compute_trajectory(1.0, 1.0)
+
+
+def ruckig_keyed(v: float, a: float, j: float, speed: float) -> float:
+    """ruckig's duration for s in [0, 1] from ds/dt = speed to speed, zero acceleration."""
+    from ruckig import InputParameter, Ruckig, Trajectory
+
+    otg, inp, traj = Ruckig(1), InputParameter(1), Trajectory(1)
+    inp.current_position, inp.target_position = [0.0], [1.0]
+    inp.current_velocity, inp.target_velocity = [speed], [speed]
+    inp.current_acceleration = inp.target_acceleration = [0.0]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j]
+    otg.calculate(inp, traj)
+    return traj.duration
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--before", help="another copy of motionpath/timing/fastest.py to time")
-    ap.add_argument("--part", choices=("va", "jerk", "curved", "all"), default="all")
+    ap.add_argument("--part", choices=("va", "jerk", "curved", "keyed", "all"), default="all")
     ap.add_argument("--family", default="natural,catmull-rom",
                     help="the curved part's spline families (natural: C2; catmull-rom: C1, the "
                     "law stops at its keys)")  # fmt: skip
@@ -413,6 +526,13 @@ def main() -> None:
             print(f"with jerk on curved {family} paths, against the velocity + acceleration "
                   "optimum (a bound):")  # fmt: skip
             summary(rows, "bound_s", impls)
+    if args.part in ("keyed", "all"):
+        va, lines = keyed_part(args.repeat)
+        print("keyed ends, velocity + acceleration, against toppra (10,000 points, sd = 1 at "
+              "both ends):")  # fmt: skip
+        summary(va, "toppra10000_s", ["now", "toppra1000"])
+        print("keyed ends, jerk-limited straight lines, against ruckig (target velocities):")
+        summary(lines, "ruckig_s", ["now", "ruckig"])
 
 
 if __name__ == "__main__":

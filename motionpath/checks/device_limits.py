@@ -141,12 +141,12 @@ def trajectory_reports(
             if from_rest and j < order + pad - 1 and derivs[0].shape[0] > pad:
                 note += (
                     f"; it starts moving at {derivs[0][pad, c]:+.4g} {lim.unit}/s from rest "
-                    "(clamped ends or a hold keyframe bring it to rest)"
+                    "(clamped ends, a hold keyframe, or a time law from rest, bring it to rest)"
                 )
             elif to_rest and j >= v.size - order - pad + 1 and derivs[0].shape[0] > pad:
                 note += (
                     f"; it ends moving at {derivs[0][-pad - 1, c]:+.4g} {lim.unit}/s, not at "
-                    "rest (clamped ends or a hold keyframe bring it to rest)"
+                    "rest (clamped ends, a hold keyframe, or a time law to rest, bring it to rest)"
                 )
             report(lim, kind, v[j], k, note)
     return out

@@ -48,6 +48,7 @@ from motionpath.model.path import (
 )
 from motionpath.model.timing import (
     EASE_SHAPES,
+    FASTEST_ENDS,
     KEYFRAMES,
     LOOP_EASE,
     TIMING_MODES,
@@ -373,7 +374,7 @@ def _frame(root: YMap) -> Frame | None:
 def _locations(root: YMap) -> dict[str, SourceLocation]:
     """Where the file's top-level keys, its channels and its groups are ("" is the file)."""
     locs = {"": root.loc, **{str(k): root.key_locs[k] for k in root}}
-    for section in ("channels", "groups"):
+    for section in ("channels", "groups", "timing"):
         m = root.get(section)
         if isinstance(m, YMap):
             locs.update({f"{section}.{k}": m.key_locs[k] for k in m})
@@ -643,7 +644,7 @@ def _timing(root: YMap) -> TimeLaw:
         )
     if mode != "arclength":
         for key in m:
-            if key == "mode":
+            if key == "mode" or (key == "ends" and mode == "fastest"):
                 continue
             close = difflib.get_close_matches(str(key), ARCLENGTH_KEYS, n=1)
             if key in ARCLENGTH_KEYS:
@@ -657,6 +658,7 @@ def _timing(root: YMap) -> TimeLaw:
             )
         if mode == "fastest":
             _check_rate_limits(root, m)
+            return TimeLaw(mode, ends=_fastest_ends(m))
         return TimeLaw(mode)
     check_keys(m, ("mode", *ARCLENGTH_KEYS), "`timing` (mode arclength)")
     if ("speed" in m) == ("duration" in m):
@@ -701,6 +703,29 @@ def _timing(root: YMap) -> TimeLaw:
         ease=Ease(ease["in"], ease["out"], ease["shape"]),
         group=_timing_group(root, m),
     )
+
+
+def _fastest_ends(m: YMap) -> tuple[str, str]:
+    """`ends:` of a fastest timing: one of FASTEST_ENDS for both ends, or {start: .., end: ..}."""
+    if "ends" not in m:
+        return ("rest", "rest")
+
+    def one(value, where) -> str:
+        if value not in FASTEST_ENDS:
+            raise PathFileError(
+                f"timing ends {value!r} is not known{suggest(str(value), FASTEST_ENDS)}: `rest` "
+                "(the law starts and stops at rest) or `keyed` (it meets the end at the "
+                "velocity keyframe timing has there)",
+                where,
+            )
+        return str(value)
+
+    if isinstance(m["ends"], YMap):
+        e = m["ends"]
+        check_keys(e, ("start", "end"), "timing `ends`")
+        return one(e.get("start", "rest"), e.at("start")), one(e.get("end", "rest"), e.at("end"))
+    both = one(m["ends"], m.at("ends"))
+    return both, both
 
 
 def _timing_group(root: YMap, m: YMap) -> str | None:

@@ -10,6 +10,9 @@ from dataclasses import dataclass
 
 TIMING_MODES = ("keyframes", "arclength", "fastest")
 EASE_SHAPES = ("trapezoid", "s-curve")
+#: How a fastest law meets each end of the path: at rest (u' = 0), or at the keyed velocity
+#: (u' = 1: each channel's velocity there is the one keyframe timing gives it).
+FASTEST_ENDS = ("rest", "keyed")
 #: How a loop (a closed path, streamed once from rest to rest) starts and stops at rest: the
 #: remedy every message about its ends gives.
 LOOP_EASE = (
@@ -38,20 +41,32 @@ class Ease:
 class TimeLaw:
     """`mode` keyframes | arclength | fastest. For arclength exactly one of `speed` (unit/s along
     `group`) and `duration_s`, with `ease`; `group` None means the path's only (or `position`)
-    group."""
+    group. For fastest, `ends` (start, end), each one of `FASTEST_ENDS`."""
 
     mode: str = "keyframes"
     speed: float | None = None
     duration_s: float | None = None
     ease: Ease = Ease()
     group: str | None = None
+    ends: tuple[str, str] = ("rest", "rest")
 
     def __post_init__(self) -> None:
         if self.mode not in TIMING_MODES:
             raise ValueError(f"timing mode {self.mode!r}: one of {', '.join(TIMING_MODES)}")
+        if len(self.ends) != 2 or any(e not in FASTEST_ENDS for e in self.ends):
+            raise ValueError(f"timing ends {self.ends!r}: two of {', '.join(FASTEST_ENDS)}")
+
+    @property
+    def keyed_ends(self) -> tuple[bool, bool]:
+        """(start, end): whether a fastest law meets that end at its keyed velocity."""
+        return self.ends[0] == "keyed", self.ends[1] == "keyed"
 
     def as_dict(self) -> dict:
         """The law as a path file's `timing:` mapping would say it (for reports)."""
+        if self.mode == "fastest" and any(self.keyed_ends):
+            start, end = self.ends
+            return {"mode": "fastest", "ends": start if start == end else
+                    {"start": start, "end": end}}  # fmt: skip
         if self.mode != "arclength":
             return {"mode": self.mode}
         out: dict = {"mode": "arclength"}

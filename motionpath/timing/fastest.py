@@ -47,6 +47,15 @@ With jerk limits:
    moving channel limits its own, makes the law that of 5 with them in its LP, repair and fine
    fit (`_WithProduced`; a produced jerk limit's C1 keys are stops, `jerk_rest_knots`); any
    other produced or rotation acceleration limit gets both laws, the shorter kept.
+
+Keyed ends (`timing: {mode: fastest, ends: keyed}`, `keyed_ends_curve`): an end is met at
+u' = 1, the velocity keyframe timing has there, instead of at rest: the caps of step 2 at that
+end are x = 1, and the passes give the fastest profile from and to it, exact as in 1-3 (a
+keyed velocity over a limit, or one the path cannot slow from or reach in time, is refused).
+A jerk-limited straight line takes the 7-segment law between the two speeds (`jerk_line`,
+ruckig's optimum with those target velocities). The laws that are fitted by uniform time
+scaling (5, 6, NURBS) would lose the end velocity: there keyed ends are refused, not
+approximated.
 """
 
 from __future__ import annotations
@@ -62,7 +71,7 @@ from motionpath.model.timing import MAX_SAMPLES
 from motionpath.sampling.differences import sent_differences
 from motionpath.sampling.samples import sample_times
 from motionpath.splines import PiecewiseCubic
-from motionpath.timing.jerk_line import constant_rates, line_law
+from motionpath.timing.jerk_line import constant_rates, folded_limits, line_law
 from motionpath.timing.jerk_slp import (
     NodeAccelerations,
     acceleration_step_knots,
@@ -340,7 +349,9 @@ def _scaled_to_fit(
     return None  # pragma: no cover - the scaling converges in a few steps
 
 
-def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
+def fastest_curve(
+    curves: PathCurves, rate_hz: float, keyed: tuple[bool, bool] = (False, False)
+) -> RetimedCurve:
     """The fastest retimed path within every channel's velocity, acceleration and jerk limits,
     verified on its samples at `rate_hz` (see the module docstring); then slowed as a whole
     where a produced channel (a look-at's pan and tilt, a world path's joints) or a rotation
@@ -350,13 +361,167 @@ def fastest_curve(curves: PathCurves, rate_hz: float) -> RetimedCurve:
     the law (`_produced_in_law`), both laws are made, the channels' fitted to it and the one
     with it in the LP, and the shorter kept: the first is the optimum where the channels'
     limits bind, the second where the produced one's does (a camera whose pan's acceleration
-    limit binds: 105 s against 1,443 s on the path of `tests/test_fastest_jerk.py`)."""
+    limit binds: 105 s against 1,443 s on the path of `tests/test_fastest_jerk.py`).
+
+    `keyed` (start, end): meet that end at the velocity keyframe timing has there, not at rest
+    (`keyed_ends_curve`)."""
+    if any(keyed):
+        return keyed_ends_curve(curves, rate_hz, keyed)
     must, may = _produced_in_law(curves)
     first = _fit_produced(curves, _fastest_channels(curves, rate_hz, must), rate_hz)
     if must or not may:
         return first
     other = _fit_produced(curves, _fastest_channels(curves, rate_hz, True), rate_hz)
     return other if _duration(other) < _duration(first) else first
+
+
+def keyed_ends_curve(curves: PathCurves, rate_hz: float, keyed: tuple[bool, bool]) -> RetimedCurve:
+    """The fastest law within the velocity and acceleration limits that meets the ends marked in
+    `keyed` (start, end) at u' = 1, the keyed velocity (a path cut in moving: a shot that starts
+    or ends mid-move), the others at rest: steps 1-3 of the module docstring with the end caps
+    x = u'^2 = 1 instead of 0, exact on the whole path as there. The law's acceleration at a
+    keyed end is whatever the bound allows (u'' is not held at 0). Refused, at the path's
+    `timing.ends`: a keyed velocity over a limit, or one the path cannot slow from (or reach)
+    in time; and where the law could not keep it exactly: jerk limits, produced channels'
+    or rotations' limits, NURBS channels (their laws are fitted by uniform time scaling, which
+    changes the end velocity)."""
+    path = curves.path
+    key = "timing.ends"
+    why = nothing_to_time_by(path.channels)
+    if why:
+        raise path.error(_timing_key(path), f"fastest timing: {why}")
+    jerked = [c.name for c in path.channels if c.limits.jerk is not None]
+    rate = constant_rates(curves) if jerked else None
+    if rate is not None:
+        jerked = []  # a straight line: the 7-segment law joins any two speeds (`_keyed_line`)
+    produced = [p.name for p in OrientedCurve(curves).produced
+                if any(getattr(p.limits, k) is not None for k in NU_KIND.values())]  # fmt: skip
+    turning = [r.name for r in curves.rotations
+               if r.group.limits.angular_velocity is not None
+               or r.group.limits.angular_acceleration is not None]  # fmt: skip
+    rational = [ch.name for ch, c in zip(path.channels, curves.channels, strict=True)
+                if type(c) is not PiecewiseCubic]  # fmt: skip
+
+    def said(names: list[str], one: str, many: str) -> str:
+        return f"{', '.join(names)} {one if len(names) == 1 else many}"
+
+    unbuilt = [
+        said(jerked, "has a jerk limit", "have jerk limits") + " off a straight line"
+        if jerked
+        else "",
+        said(produced, "(produced) has limits", "(produced) have limits") if produced else "",
+        said(turning, "(a rotation) has limits", "(rotations) have limits") if turning else "",
+        said(rational, "is NURBS (rational)", "are NURBS (rational)") if rational else "",
+    ]
+    if any(unbuilt):
+        raise path.error(key, (
+            "fastest timing with keyed ends is built for the velocity and acceleration limits of "
+            f"keyed polynomial channels; {'; '.join(w for w in unbuilt if w)}: use `ends: rest`"
+        ))  # fmt: skip
+    if rate is not None:
+        return _keyed_line(curves, rate_hz, keyed, rate)
+    u0, u1 = curves.interval
+    grid, _ = _grid(curves)
+    cap = np.full(grid.size, (1e6 * (u1 - u0)) ** 2)
+    cap[_stop_knots(curves, grid)] = 0.0
+    cap[0], cap[-1] = (1.0 if k else 0.0 for k in keyed)
+    for end, (k, i) in enumerate(zip(keyed, (0, -1), strict=True)):
+        if k and cap[i] < 1.0:
+            raise path.error(key, (
+                f"fastest timing: the path's {('start', 'end')[end]} is a stop (a velocity "
+                "jumps there): it cannot be met at its keyed velocity; use `ends: rest`"
+            ))  # fmt: skip
+    x, _ = velocity_acceleration_profile(curves, grid, cap)
+    for end, (k, i) in enumerate(zip(keyed, (0, -1), strict=True)):
+        if not k:
+            continue
+        if x[i] < 1.0 - 1e-9:
+            raise path.error(key, _keyed_end_refusal(curves, grid[i], end, float(x[i])))
+        x[i] = 1.0
+    law = _law_from_profile(grid, x, u0)
+    _check_samples(curves, law, rate_hz)
+    return RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
+
+
+def _keyed_line(
+    curves: PathCurves, rate_hz: float, keyed: tuple[bool, bool], rate: np.ndarray
+) -> RetimedCurve:
+    """`keyed_ends_curve` of a jerk-limited straight line: the 7-segment law from u' = 1 (or
+    rest) to u' = 1 (or rest), u'' = 0 at both ends (`jerk_line.double_s`): time-optimal, as
+    ruckig's with those target velocities, and exact between samples."""
+    path = curves.path
+    ends_u = tuple(1.0 if k else 0.0 for k in keyed)
+    v = folded_limits(curves, rate)[0]
+    for end, k in enumerate(keyed):
+        if k and v < 1.0:
+            u = curves.interval[end]
+            raise path.error("timing.ends", _keyed_end_refusal(curves, u, end, v * v))
+    law = line_law(curves, rate, ends_u)
+    if law is None:
+        what = (
+            "change speed from its keyed velocity at the start to its keyed velocity at the end"
+            if all(keyed) else "slow down from its keyed velocity at the start" if keyed[0]
+            else "reach its keyed velocity at the end"
+        )  # fmt: skip
+        raise path.error("timing.ends", (
+            f"fastest timing: within the acceleration and jerk limits the straight path is too "
+            f"short to {what} without going back along it; use `ends: rest`, or key the path "
+            "slower there"
+        ))  # fmt: skip
+    _check_samples(curves, law, rate_hz)
+    curve = RetimedCurve(curves, ParameterLaw(law, curves.interval), "fastest")
+    worst, _ = _worst_ratio(path, curve, None, rate_hz)
+    if worst > 1.0:  # pragma: no cover - the folded limits keep every channel's exactly
+        raise InputError(f"the keyed-ends line law exceeds a limit by {worst - 1:.3g}")
+    return curve
+
+
+def _keyed_end_refusal(curves: PathCurves, u: float, end: int, x: float) -> str:
+    """Why the fastest law cannot meet the path's start (end 0) or end (1) at its keyed
+    velocity: a channel's keyed velocity over its limit, else what follows (or leads up to)
+    it; x the largest u'^2 the limits allow there."""
+    where = ("start", "end")[end]
+    q1 = np.atleast_1d(curves.evaluate(np.array([u]), 1)[0])
+    for ch, v in zip(curves.path.channels, q1, strict=True):
+        lim = ch.limits.velocity
+        if lim is not None and abs(v) > lim * (1 + 1e-9):
+            return (
+                f"fastest timing: {ch.name}'s keyed velocity at the {where}, {v:+g} "
+                f"{with_suffix(ch.unit, 'velocity')}, exceeds its limit {lim:g}; use "
+                "`ends: rest`, or key the path slower there"
+            )
+    # at u' = 1 a channel's acceleration is q_uu + q_u u'': can any u'' keep them all?
+    q2 = np.atleast_1d(curves.evaluate(np.array([u]), 2)[0])
+    lo, hi, worst = -np.inf, np.inf, None
+    for ch, d1, d2 in zip(curves.path.channels, q1, q2, strict=True):
+        lim = ch.limits.acceleration
+        if lim is None:
+            continue
+        if abs(d1) <= 1e-12 * max(abs(d2), 1.0):
+            if abs(d2) > lim:
+                lo, hi, worst = np.inf, -np.inf, (ch, d2, lim)
+            continue
+        a, b = sorted(((-lim - d2) / d1, (lim - d2) / d1))
+        lo, hi = max(lo, a), min(hi, b)
+        if lo > hi and worst is None:
+            worst = (ch, d2, lim)
+    if lo > hi:
+        named = ""
+        if worst is not None:
+            ch, d2, lim = worst
+            unit = with_suffix(ch.unit, "acceleration")
+            named = f" ({ch.name}'s at u'' = 0 is {d2:+.4g} {unit}, its limit {lim:g})"
+        return (
+            f"fastest timing: at its keyed velocity at the {where} no change of speed keeps every "
+            f"channel's acceleration within its limit{named}; use "
+            "`ends: rest`, or key the path slower there"
+        )
+    how = "slow down from" if end == 0 else "reach"
+    return (
+        f"fastest timing: within the acceleration limits the path cannot {how} its keyed "
+        f"velocity at the {where} in time (at most {np.sqrt(max(x, 0.0)):.4g} of it there); "
+        "use `ends: rest`, or key the path slower there"
+    )
 
 
 def _duration(curve: RetimedCurve) -> float:

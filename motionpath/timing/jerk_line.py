@@ -59,45 +59,88 @@ def _phase(w: float, a: float, j: float) -> tuple[float, float]:
     return math.sqrt(w / j), 0.0
 
 
-def double_s(distance: float, v: float, a: float, j: float) -> list[tuple[float, float, float]]:
+def _ramp_distance(vs: float, w: float, a: float, j: float) -> float:
+    """Distance of the fastest change of speed between vs and w (at zero acceleration at both
+    ends): the ramp is symmetric, so its mean speed is (vs + w) / 2."""
+    tj, ta = _phase(abs(w - vs), a, j)
+    return (vs + w) / 2 * (2 * tj + ta)
+
+
+def double_s(
+    distance: float, v: float, a: float, j: float, v0: float = 0.0, v1: float = 0.0
+) -> list[tuple[float, float, float]] | None:
     """(duration s, start acceleration, jerk) of the 7 segments (zero-length ones dropped) of
-    the time-optimal rest-to-rest move over `distance` > 0 within v, a, j (any may be inf, not
-    both a and j)."""
+    the time-optimal move over `distance` > 0 within v, a, j (any may be inf, not both a and
+    j), from speed v0 to speed v1 (0 <= v0, v1 <= v), at zero acceleration at both ends: a ramp
+    from v0 up to the peak speed w, a cruise at w, a ramp down to v1, with w the largest that
+    fits in the distance (Biagiotti & Melchiorri section 3.4.2; from rest to rest w has a closed
+    form, otherwise it is found by bisection: the ramps' distance grows with w). None when no
+    move within the limits gets from v0 to v1 in the distance (it is too short to change speed
+    by |v1 - v0|)."""
+    low = max(v0, v1)
+    need = _ramp_distance(min(v0, v1), low, a, j) if v0 != v1 else 0.0
+    if need > distance * (1 + 1e-12):
+        return None
     tj, ta = _phase(v, a, j) if math.isfinite(v) else (math.inf, math.inf)
-    if math.isfinite(v) and v * (2 * tj + ta) <= distance:
-        w, tv = v, distance / v - (2 * tj + ta)
-    else:  # the speed limit is not reached: the peak speed w from the distance
-        tv = 0.0
-        if math.isinf(a) or distance < 2 * a**3 / j**2:
+    if v0 == 0.0 and v1 == 0.0:
+        if math.isfinite(v) and v * (2 * tj + ta) <= distance:
+            w = v
+        elif math.isinf(a) or distance < 2 * a**3 / j**2:
             w = (distance * math.sqrt(j) / 2) ** (2 / 3)
         else:
             r = a / j
             w = a / 2 * (-r + math.sqrt(r * r + 4 * distance / a))
-        tj, ta = _phase(w, a, j)
-    peak = w / (tj + ta)
+    else:
+
+        def ramps(w: float) -> float:
+            return _ramp_distance(v0, w, a, j) + _ramp_distance(v1, w, a, j)
+
+        if math.isfinite(v) and ramps(v) <= distance:
+            w = v
+        else:
+            lo, hi = low, v if math.isfinite(v) else max(2 * low, 1.0)
+            while not math.isfinite(v) and ramps(hi) <= distance:
+                lo, hi = hi, 2 * hi
+            for _ in range(200):  # to the last bit: lo keeps ramps(lo) <= distance
+                mid = 0.5 * (lo + hi)
+                if mid in (lo, hi):
+                    break
+                lo, hi = (mid, hi) if ramps(mid) <= distance else (lo, mid)
+            w = lo
+    up, down = _phase(w - v0, a, j), _phase(w - v1, a, j)
+    cruise = distance - _ramp_distance(v0, w, a, j) - _ramp_distance(v1, w, a, j)
+    tv = cruise / w if cruise > 1e-12 * distance else 0.0  # else the ramps meet (rounding)
+    rise = (w - v0) / (up[0] + up[1]) if w > v0 else 0.0
+    fall = (w - v1) / (down[0] + down[1]) if w > v1 else 0.0
     plan = [
-        (tj, 0.0, j),
-        (ta, peak, 0.0),
-        (tj, peak, -j),
+        (up[0], 0.0, j),
+        (up[1], rise, 0.0),
+        (up[0], rise, -j),
         (tv, 0.0, 0.0),
-        (tj, 0.0, -j),
-        (ta, -peak, 0.0),
-        (tj, -peak, j),
+        (down[0], 0.0, -j),
+        (down[1], -fall, 0.0),
+        (down[0], -fall, j),
     ]
     return [seg for seg in plan if seg[0] > 0]
 
 
-def line_law(curves: PathCurves, rate: np.ndarray) -> PiecewiseCubic | None:
-    """u(t) (1 axis) of the time-optimal move along the straight path, or None when the folded
-    acceleration and jerk are both unlimited (nothing bounds the rise to speed)."""
+def line_law(
+    curves: PathCurves, rate: np.ndarray, ends_u: tuple[float, float] = (0.0, 0.0)
+) -> PiecewiseCubic | None:
+    """u(t) (1 axis) of the time-optimal move along the straight path from u' = ends_u[0] to
+    u' = ends_u[1] (u/s; 0: at rest), or None when the folded acceleration and jerk are both
+    unlimited (nothing bounds the rise to speed) or no move within the limits joins those
+    speeds over the path (see `double_s`)."""
     v, a, j = folded_limits(curves, rate)
     if math.isinf(a) and math.isinf(j):
         return None
     u0, u1 = curves.interval
-    plan = double_s(u1 - u0, v, a, j)
+    plan = double_s(u1 - u0, v, a, j, *ends_u)
+    if plan is None:
+        return None
     coeffs = np.zeros((4, len(plan), 1))
     bp = [u0]  # the law starts at the path's start time
-    pos, speed = u0, 0.0
+    pos, speed = u0, float(ends_u[0])
     for i, (dt, acc, jerk) in enumerate(plan):
         coeffs[:, i, 0] = (jerk / 6, acc / 2, speed, pos)
         pos += ((jerk / 6 * dt + acc / 2) * dt + speed) * dt
