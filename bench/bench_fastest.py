@@ -390,7 +390,7 @@ def keyed_part(repeat: int) -> tuple[list[dict], list[dict]]:
     """Keyed ends (u' = 1 at both ends): velocity + acceleration on natural-ends paths against
     toppra with sd_start = sd_end = 1 (its s is our u), and jerk-limited straight lines keyed
     at half their folded speed limit against ruckig with those target velocities."""
-    from motionpath.errors import InputError
+    from motionpath.errors import MotionPathError
     from motionpath.timing.laws import timed_curve
 
     va = []
@@ -400,7 +400,7 @@ def keyed_part(repeat: int) -> tuple[list[dict], list[dict]]:
                 path, curves, vel, acc = random_path(axes, keys, seed, KEYED_HEAD)
                 try:
                     timed_curve(path, curves, RATE_HZ)
-                except InputError:  # a keyed end over a limit: refused, not a case
+                except MotionPathError:  # a keyed end over a limit: refused, not a case
                     continue
                 times = {"now": [], "toppra1000": []}
                 for _ in range(repeat):
@@ -437,6 +437,7 @@ def keyed_part(repeat: int) -> tuple[list[dict], list[dict]]:
         d = np.abs(q1 - q0)
         v_s, a_s, j_s = (float(np.min(lim / d)) for lim in (vel, acc, jerk))
         seconds = 2.0 / v_s  # keyed at half the folded speed limit
+        vel, acc, jerk = vel.tolist(), acc.tolist(), jerk.tolist()
         chans = "".join(
             f"  a{i}: {{limits: {{velocity: {vel[i]!r}, acceleration: {acc[i]!r}, "
             f"jerk: {jerk[i]!r}}}}}\n" for i in range(q0.size)
