@@ -17,15 +17,19 @@ from tests.helpers import main_cli
 from tests.test_fastest_bounds import worst_ratio
 
 
-def line(ends: str, seconds: float = 10.0, limits: str = "velocity: 40, acceleration: 20"):
-    """pan from 0 to 100 deg in `seconds` by linear interpolation (keyed 100/seconds deg/s)."""
-    text = (
+def line_text(ends: str, seconds: float = 10.0, limits: str = "velocity: 40, acceleration: 20"):
+    """A path file: pan from 0 to 100 deg in `seconds` by linear interpolation (keyed
+    100/seconds deg/s)."""
+    return (
         "interpolation: {type: linear}\n"
         f"timing: {{mode: fastest, ends: {ends}}}\n"
         f"channels:\n  pan: {{unit: deg, limits: {{{limits}}}}}\n"
         f"keyframes:\n  - {{t: 0, pan: 0}}\n  - {{t: {seconds}, pan: 100}}\n"
     )
-    path = parse_path(text, "line.yaml")
+
+
+def line(ends: str, seconds: float = 10.0, limits: str = "velocity: 40, acceleration: 20"):
+    path = parse_path(line_text(ends, seconds, limits), "line.yaml")
     return path, build_curves(path)
 
 
@@ -176,11 +180,7 @@ def test_a_keyed_end_over_a_limit_or_too_fast_to_stop_from_is_refused_at_its_lin
         timed_curve(*line("{end: keyed}", 1.0, "velocity: 200, acceleration: 20"), 100.0)
     # the command: exit 2, the file's place, no traceback
     f = tmp_path / "fast.yaml"
-    f.write_text(
-        "interpolation: {type: linear}\ntiming: {mode: fastest, ends: keyed}\n"
-        "channels:\n  pan: {unit: deg, limits: {velocity: 40, acceleration: 20}}\n"
-        "keyframes:\n  - {t: 0, pan: 0}\n  - {t: 1, pan: 100}\n"
-    )
+    f.write_text(line_text("keyed", seconds=1.0))
     status, out, err = main_cli("check", str(f))
     assert status == 2 and f"{f}:2:" in err and "Traceback" not in err, err
 
@@ -286,11 +286,7 @@ def test_a_moving_start_is_what_the_stream_refuses_and_check_says_so(tmp_path):
     rest, refused by check as by the stream's pre-flight; `sample` writes it (a shot cut in
     mid-move, for a 3-D package) with the same warning."""
     f = tmp_path / "cut.yaml"
-    f.write_text(
-        "interpolation: {type: linear}\ntiming: {mode: fastest, ends: keyed}\n"
-        "channels:\n  pan: {unit: deg, limits: {velocity: 40, acceleration: 20}}\n"
-        "keyframes:\n  - {t: 0, pan: 0}\n  - {t: 10, pan: 100}\n"
-    )
+    f.write_text(line_text("keyed"))
     status, out, _ = main_cli("check", str(f))
     assert status == 1
     assert "time law: fastest (its start and end at the keyed velocity), 0 to 3.625 s" in out
