@@ -300,3 +300,5 @@ def test_a_moving_start_is_what_the_stream_refuses_and_check_says_so(tmp_path):
     assert rows[-1, 0] == pytest.approx(3.625)
     # --fastest on a file that already says fastest keeps the file's ends
     assert main_cli("sample", str(f), "--rate", "100", "--fastest")[1] == out
+    doc = json.loads(main_cli("sample", str(f), "--format", "json")[1])
+    assert doc["timing"] == "fastest" and doc["ends"] == ["keyed", "keyed"]

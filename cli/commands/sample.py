@@ -123,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
             }
             if timed is not curves or args.by == "arclength":
                 meta["timing"] = "fastest" if args.fastest else path.timing.mode
+                if meta["timing"] == "fastest" and path.timing.mode == "fastest":
+                    meta["ends"] = list(path.timing.ends)  # rest, or keyed (u' = 1)
             if args.by == "arclength":
                 meta.update(by="arclength", step=args.step, group=plan.group)
             write_json(out, names, tables(), meta)
