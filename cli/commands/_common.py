@@ -90,11 +90,12 @@ def load_path_file(args: argparse.Namespace, root=None):
     return load_path(args.file) if root is None else path_from_data(root, args.file)
 
 
-def law_of(args: argparse.Namespace):
-    """The time law the command asks for: --fastest, else None (the path file's)."""
-    from motionpath.model.timing import FASTEST
+def law_of(args: argparse.Namespace, path):
+    """The time law the command asks for: --fastest (`fastest_for` the file's timing), else None
+    (the path file's)."""
+    from motionpath.model.timing import fastest_for
 
-    return FASTEST if getattr(args, "fastest", False) else None
+    return fastest_for(path.timing) if getattr(args, "fastest", False) else None
 
 
 def load_preflight(args: argparse.Namespace, root=None, frames: bool = False):
@@ -108,7 +109,7 @@ def load_preflight(args: argparse.Namespace, root=None, frames: bool = False):
         from motionpath.devices.session import prepare_device
 
         _, device = prepare_device(load_device_file(args.device))  # as `stream` sees it
-    return preflight(path, device, rate_hz=args.rate, law=law_of(args), frames=frames)
+    return preflight(path, device, rate_hz=args.rate, law=law_of(args, path), frames=frames)
 
 
 def warn_limits(report) -> None:

@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         if jumps is not None:
             doc["timing"] = {"mode": timed.mode, "interval_s": list(timed.interval)}
             if timed.mode == "fastest":
-                doc["timing"]["ends"] = list(_fastest_ends(path))
+                doc["timing"]["ends"] = list(report.law.ends)
             doc["stream_jumps"] = [j.as_dict() for j in jumps]
         if report.device is not None:
             doc["device"] = {"file": args.device, "name": report.device.name,
@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         if jumps is None:
             text = _with_ends(text, report.ends, path)
         if jumps is not None:
-            text = _with_timing(text, timed, jumps, path)
+            text = _with_timing(text, timed, jumps, path, report.law)
         if report.curves.fits:
             text = _with_bezier(text, report.curves)
         if rebuilt is not None:
@@ -238,20 +238,13 @@ def _rest_lines(timed, path) -> list[str]:
             "the path is G2, passes them moving"]  # fmt: skip
 
 
-def _fastest_ends(path) -> tuple[str, str]:
-    """How the fastest law check timed the path by meets its (start, end): the file's `ends:`
-    when its timing is fastest, else at rest (`--fastest`)."""
-    return path.timing.ends if path.timing.mode == "fastest" else ("rest", "rest")
-
-
-def _with_timing(text: str, timed, jumps, path) -> str:
+def _with_timing(text: str, timed, jumps, path, law) -> str:
     """Insert the time law and the C2 inspection of the stream before the limits section."""
     lo, hi = timed.interval
     width = max(len(n) for n in path.channel_names)
     mode = timed.mode
-    if mode == "fastest" and "keyed" in _fastest_ends(path):
-        keyed = [e for e, k in zip(("start", "end"), _fastest_ends(path), strict=True)
-                 if k == "keyed"]  # fmt: skip
+    if mode == "fastest" and any(law.keyed_ends):
+        keyed = [e for e, k in zip(("start", "end"), law.keyed_ends, strict=True) if k]
         mode += f" (its {' and '.join(keyed)} at the keyed velocity)"
     head = [
         f"time law: {mode}, {lo:g} to {hi:g} s ({hi - lo:.6g} s); limits below are "

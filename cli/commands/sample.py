@@ -122,9 +122,9 @@ def run(args: argparse.Namespace) -> int:
                 "units": {c.name: c.unit for c in path.channels} | oriented.units(),
             }
             if timed is not curves or args.by == "arclength":
-                meta["timing"] = "fastest" if args.fastest else path.timing.mode
-                if meta["timing"] == "fastest" and path.timing.mode == "fastest":
-                    meta["ends"] = list(path.timing.ends)  # rest, or keyed (u' = 1)
+                meta["timing"] = report.law.mode
+                if report.law.mode == "fastest":
+                    meta["ends"] = list(report.law.ends)  # rest, or keyed (u' = 1)
             if args.by == "arclength":
                 meta.update(by="arclength", step=args.step, group=plan.group)
             write_json(out, names, tables(), meta)

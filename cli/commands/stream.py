@@ -140,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     meta = {"path": args.file, "device_file": args.device}
     try:
         done = stream_path(
-            path, config, rate_hz=args.rate, law=law_of(args), dry_run=args.dry_run,
+            path, config, rate_hz=args.rate, law=law_of(args, path), dry_run=args.dry_run,
             log_path=args.log, log_meta=meta, faults=",".join(args.faults or ()) or None,
             on_status=status,
             notify=lambda text: print(text, file=sys.stderr), frames=args.frames,

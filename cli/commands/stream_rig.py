@@ -40,7 +40,7 @@ def run_rig(args: argparse.Namespace, path, status) -> int:
     meta = {"path": args.file, "rig_file": args.rig}
     try:
         done = stream_rig(
-            path, rig, rate_hz=args.rate, law=law_of(args), dry_run=args.dry_run,
+            path, rig, rate_hz=args.rate, law=law_of(args, path), dry_run=args.dry_run,
             log_path=args.log, log_meta=meta, faults=parse_rig_faults(args.faults),
             on_status=status, notify=lambda text: print(text, file=sys.stderr),
             frames=args.frames, from_frame=args.from_frame, frame_hook=args.frame_hook,

@@ -81,3 +81,9 @@ class TimeLaw:
 
 KEYFRAMES = TimeLaw()
 FASTEST = TimeLaw("fastest")
+
+
+def fastest_for(timing: TimeLaw) -> TimeLaw:
+    """The fastest law of a path whose file says `timing` (`--fastest`): the file's own where it
+    is already fastest (with its `ends:`), else FASTEST (from rest to rest)."""
+    return timing if timing.mode == "fastest" else FASTEST

@@ -402,21 +402,21 @@ def keyed_ends_curve(curves: PathCurves, rate_hz: float, keyed: tuple[bool, bool
     rational = [ch.name for ch, c in zip(path.channels, curves.channels, strict=True)
                 if type(c) is not PiecewiseCubic]  # fmt: skip
 
-    def said(names: list[str], one: str, many: str) -> str:
-        return f"{', '.join(names)} {one if len(names) == 1 else many}"
-
     unbuilt = [
-        said(jerked, "has a jerk limit", "have jerk limits") + " off a straight line"
-        if jerked
-        else "",
-        said(produced, "(produced) has limits", "(produced) have limits") if produced else "",
-        said(turning, "(a rotation) has limits", "(rotations) have limits") if turning else "",
-        said(rational, "is NURBS (rational)", "are NURBS (rational)") if rational else "",
+        f"{', '.join(names)} {one if len(names) == 1 else many}"
+        for names, one, many in (  # fmt: skip
+            (jerked, "has a jerk limit off a straight line",
+             "have jerk limits off a straight line"),
+            (produced, "(produced) has limits", "(produced) have limits"),
+            (turning, "(a rotation) has limits", "(rotations) have limits"),
+            (rational, "is NURBS (rational)", "are NURBS (rational)"),
+        )
+        if names
     ]
-    if any(unbuilt):
+    if unbuilt:
         raise path.error(key, (
             "fastest timing with keyed ends is built for the velocity and acceleration limits of "
-            f"keyed polynomial channels; {'; '.join(w for w in unbuilt if w)}: use `ends: rest`"
+            f"keyed polynomial channels; {'; '.join(unbuilt)}: use `ends: rest`"
         ))  # fmt: skip
     if rate is not None:
         return _keyed_line(curves, rate_hz, keyed, rate)
@@ -425,12 +425,6 @@ def keyed_ends_curve(curves: PathCurves, rate_hz: float, keyed: tuple[bool, bool
     cap = np.full(grid.size, (1e6 * (u1 - u0)) ** 2)
     cap[_stop_knots(curves, grid)] = 0.0
     cap[0], cap[-1] = (1.0 if k else 0.0 for k in keyed)
-    for end, (k, i) in enumerate(zip(keyed, (0, -1), strict=True)):
-        if k and cap[i] < 1.0:
-            raise path.error(key, (
-                f"fastest timing: the path's {('start', 'end')[end]} is a stop (a velocity "
-                "jumps there): it cannot be met at its keyed velocity; use `ends: rest`"
-            ))  # fmt: skip
     x, _ = velocity_acceleration_profile(curves, grid, cap)
     for end, (k, i) in enumerate(zip(keyed, (0, -1), strict=True)):
         if not k:

@@ -21,7 +21,7 @@ from motionpath.curves.build import PathCurves
 from motionpath.errors import InputError, LimitExceededError
 from motionpath.model.limits import DERIVATIVE_ORDER, KINDS, LimitReport, with_suffix
 from motionpath.model.path import Path
-from motionpath.model.timing import DEFAULT_RATE_HZ, FASTEST, TimeLaw
+from motionpath.model.timing import DEFAULT_RATE_HZ, TimeLaw
 from motionpath.sampling.samples import TimeCurve
 from motionpath.splines.arclength import ArcLengthTable, arc_length_table
 from motionpath.timing.profiles import speed_profile
@@ -72,8 +72,6 @@ def timed_curve(
     if law.mode == "fastest":
         from motionpath.timing.fastest import fastest_curve
 
-        if law is FASTEST and path.timing.mode == "fastest":  # --fastest: the file's own ends
-            law = path.timing
         return fastest_curve(curves, rate, law.keyed_ends)
     return arclength_curve(path, curves, law, rate)
 
